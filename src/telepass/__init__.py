@@ -1,0 +1,10 @@
+"""telepass: passivity-based bilateral telemanipulation, in the frequency and time domains."""
+
+from telepass.errors import ScenarioError
+from telepass.loading import load_scenario
+from telepass.result import Result
+from telepass.scenario import Scenario
+from telepass.simulate import simulate
+
+__all__ = ["Result", "Scenario", "ScenarioError", "load_scenario", "simulate"]
+__version__ = "0.1.0"

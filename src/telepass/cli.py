@@ -1,0 +1,135 @@
+"""Command line: parse, call the library, write files, print. Nothing else lives here."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from telepass.errors import ScenarioError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="Passivity-based bilateral telemanipulation: simulate, reproduce, design.")
+MAIN_JOB_PRESETS = ["none", "standard", "extended-full", "extended"]
+FORMATS = ("png", "svg", "pdf")
+
+SetOption = Annotated[list[str] | None, typer.Option(
+    "--set", help="Override a scenario field, e.g. controller.kp=3000 (repeatable).")]
+FormatOption = Annotated[list[str] | None, typer.Option(
+    "--format", help="Figure format: png (default), svg or pdf (repeatable).")]
+
+
+def _fail(message: str, code: int) -> typer.Exit:
+    Console(stderr=True, highlight=False, soft_wrap=True).print(
+        f"telepass: error: {message}", markup=False)
+    return typer.Exit(code)
+
+
+def _formats(formats: list[str] | None) -> tuple[str, ...]:
+    chosen = tuple(formats or ["png"])
+    for fmt in chosen:
+        if fmt not in FORMATS:
+            raise ScenarioError("--format", None, f"unknown figure format {fmt!r} "
+                                f"(choose from {', '.join(FORMATS)})")
+    return chosen
+
+
+@app.command()
+def run(
+    scenario: Annotated[str | None, typer.Argument(
+        help="Built-in scenario name or TOML file. Default: the paper scenario with the "
+             "presets none, standard, extended-full and extended.")] = None,
+    tdpc: Annotated[list[str] | None, typer.Option(
+        "--tdpc", help="TDPC preset (repeatable). Default: the scenario's own preset.")] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="Output directory. Default: telepass-out/<scenario name>.")] = None,
+    set_: SetOption = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print metrics.json.")] = False,
+    fmt: FormatOption = None,
+) -> None:
+    """Simulate a scenario: metrics.json, timeseries-<preset>.csv, figure-<preset>.png."""
+    from telepass.loading import load_scenario
+    from telepass.simulate import simulate
+
+    try:
+        formats = _formats(fmt)
+        sc = load_scenario(scenario or "paper", set_ or [])
+        presets = tdpc or (MAIN_JOB_PRESETS if scenario is None else [sc.tdpc.preset])
+        results = {preset: simulate(sc, preset) for preset in presets}
+    except ScenarioError as exc:
+        raise _fail(str(exc), 2) from None
+    directory = out or Path("telepass-out") / sc.name
+    metrics = {"scenario": sc.name, "runs": {p: r.metrics for p, r in results.items()}}
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        (directory / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n",
+                                                encoding="utf-8")
+        for preset, result in results.items():
+            result.to_csv(directory / f"timeseries-{preset}.csv")
+            for ext in formats:
+                result.plot(directory / f"figure-{preset}.{ext}")
+    except OSError as exc:
+        raise _fail(f"{directory}: cannot write output: {exc.strerror or exc}", 1) from None
+    if as_json:
+        sys.stdout.write(json.dumps(metrics, indent=2) + "\n")
+        return
+    _print_runs(sc.name, metrics["runs"], directory)
+
+
+def _print_runs(name: str, runs: dict[str, dict], directory: Path) -> None:
+    table = Table(title=f"telepass run: {name}")
+    table.add_column("preset")
+    table.add_column("contact episodes\nper segment", justify="right")
+    table.add_column("free-space damper\nRMS force [N]", justify="right")
+    table.add_column("damper\nenergy [J]", justify="right")
+    table.add_column("H min [J]", justify="right")
+    table.add_column("H max [J]", justify="right")
+    table.add_column("diverged")
+    for preset, m in runs.items():
+        segs = m["segments"]
+        table.add_row(
+            preset,
+            " / ".join(str(s["contact_episodes"]) for s in segs),
+            " / ".join(f"{s['free']['damper_force_rms']:.3f}" for s in segs),
+            f"{m['damper_energy']:.4f}",
+            f"{m['energy_balance_min']:.4f}",
+            f"{m['energy_balance_max']:.4f}",
+            f"yes, at {m['diverged_at']:.3f} s" if m["diverged"] else "no",
+        )
+    console = Console()
+    console.print(table)
+    console.print(f"written to {directory}/", highlight=False)
+
+
+@app.command()
+def reproduce(
+    out: Annotated[Path, typer.Option(help="Output directory.")] = Path("telepass-out/reproduce"),
+    fmt: FormatOption = None,
+) -> None:
+    """Reproduce Section VI (Figs. 3-7): figures, metrics.json and summary.md."""
+    from telepass.reproduce import reproduce as run_reproduce
+
+    try:
+        claims = run_reproduce(out, _formats(fmt))
+    except ScenarioError as exc:
+        raise _fail(str(exc), 2) from None
+    except OSError as exc:
+        raise _fail(f"{out}: cannot write output: {exc.strerror or exc}", 1) from None
+    table = Table(title="telepass reproduce: Section VI")
+    for column in ("figure", "the paper says", "measured", "holds"):
+        table.add_column(column)
+    for c in claims:
+        table.add_row(c.figure, c.statement, c.value, "yes" if c.holds else "NO")
+    console = Console()
+    console.print(table)
+    console.print(f"{sum(c.holds for c in claims)} of {len(claims)} statements hold; "
+                  f"written to {out}/", highlight=False)
+
+
+def main() -> None:
+    app()

@@ -1,0 +1,190 @@
+"""Load scenarios from TOML files or built-ins, apply `--set key=value` overrides, report errors.
+
+Scenario files are data: they are parsed with `tomllib` and validated, never executed.
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ValidationError
+
+from telepass.errors import ScenarioError
+from telepass.scenario import Scenario
+
+BUILTIN_PACKAGE = "telepass.scenarios"
+
+
+def builtin_names() -> list[str]:
+    """Names of the built-in scenarios (files in `telepass/scenarios/`)."""
+    files = resources.files(BUILTIN_PACKAGE).iterdir()
+    return sorted(f.name.removesuffix(".toml") for f in files if f.name.endswith(".toml"))
+
+
+def load_scenario(
+    name_or_path: str | Path | Scenario, overrides: list[str] | dict[str, Any] | None = None
+) -> Scenario:
+    """A validated scenario from a built-in name or a TOML path, with overrides applied.
+
+    `overrides` is a list of ``"key=value"`` strings (values parsed as TOML, bare words as
+    strings) or a dict ``{"controller.kp": 3000.0}``.
+    """
+    if isinstance(name_or_path, Scenario):
+        source, data = "scenario", name_or_path.model_dump()
+    else:
+        source, data = _read(name_or_path)
+    scenario = _validate(data, source, set())
+    if not overrides:
+        return scenario
+    data = scenario.model_dump()
+    pairs = _parse_overrides(overrides)
+    for key, value in pairs.items():
+        _assign(data, key, value)
+    return _validate(data, source, set(pairs))
+
+
+def _read(name_or_path: str | Path) -> tuple[str, dict[str, Any]]:
+    path = Path(name_or_path)
+    if path.suffix != ".toml" and not path.exists() and str(name_or_path) in builtin_names():
+        name = str(name_or_path)
+        text = (resources.files(BUILTIN_PACKAGE) / f"{name}.toml").read_text(encoding="utf-8")
+        return f"built-in scenario '{name}'", _parse_toml(text, f"built-in scenario '{name}'")
+    source = str(path)
+    if not path.exists():
+        choices = ", ".join(builtin_names())
+        raise ScenarioError(source, None, f"no such file or built-in scenario (built-ins: {choices})")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(source, None, f"cannot read: {getattr(exc, 'strerror', None) or exc}")
+    return source, _parse_toml(text, source)
+
+
+def _parse_toml(text: str, source: str) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(source, None, f"malformed TOML: {exc}") from None
+
+
+def _validate(data: dict[str, Any], source: str, overridden: set[str]) -> Scenario:
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        key, problem = _describe(exc.errors()[0], data)
+        hits = [k for k in overridden if key == k or key.startswith(k + ".")]
+        where = f"--set {hits[0]}" if hits else source
+        raise ScenarioError(where, key, problem) from None
+
+
+def _describe(error: dict[str, Any], data: dict[str, Any]) -> tuple[str, str]:
+    """Key path and problem of one pydantic error, with union tags dropped from the path."""
+    path: list[str] = []
+    node: Any = data
+    for part in error["loc"]:
+        if isinstance(node, dict) and part in node:
+            node = node[part]
+        elif isinstance(node, list) and isinstance(part, int) and part < len(node):
+            node = node[part]
+        elif error["type"] != "extra_forbidden" or part != error["loc"][-1]:
+            continue  # a discriminated-union tag, not a key of the document
+        path.append(str(part))
+    problem = str(error["msg"]).removeprefix("Value error, ")
+    if error["type"] == "extra_forbidden":
+        problem = "unknown key" + _did_you_mean(path[-1], _siblings(path[:-1]))
+    elif ": " in problem and problem.split(": ", 1)[0].isidentifier():
+        field, problem = problem.split(": ", 1)  # raised by a model validator about one field
+        path.append(field)
+    elif error["type"] == "missing":
+        problem = "missing required key"
+    if "input" in error and error["type"] not in ("missing", "extra_forbidden"):
+        problem += f" (got {error['input']!r})"
+    return ".".join(path) or "(top level)", problem
+
+
+def _siblings(path: list[str]) -> list[str]:
+    """Field names allowed at `path` (all union members' fields where a union sits there)."""
+    models: list[type[BaseModel]] = [Scenario]
+    for part in path:
+        if part.isdigit():
+            continue
+        nxt: list[type[BaseModel]] = []
+        for model in models:
+            field = model.model_fields.get(part)
+            if field is not None:
+                nxt.extend(_models_in(field.annotation))
+        models = nxt
+    return sorted({name for model in models for name in model.model_fields})
+
+
+def _models_in(annotation: Any) -> list[type[BaseModel]]:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    found: list[type[BaseModel]] = []
+    for arg in getattr(annotation, "__args__", ()) + tuple(getattr(annotation, "__metadata__", ())):
+        found.extend(_models_in(arg))
+    origin = getattr(annotation, "__origin__", None)
+    if origin is not None and origin is not list:
+        found.extend(_models_in(origin))
+    return found
+
+
+def _did_you_mean(word: str, choices: list[str]) -> str:
+    close = difflib.get_close_matches(word, choices, n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def _parse_overrides(overrides: list[str] | dict[str, Any]) -> dict[str, Any]:
+    if isinstance(overrides, dict):
+        return dict(overrides)
+    pairs: dict[str, Any] = {}
+    for item in overrides:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ScenarioError(f"--set {item}", None, "expected KEY=VALUE")
+        pairs[key] = parse_value(raw.strip(), f"--set {key}")
+    return pairs
+
+
+def parse_value(raw: str, source: str) -> Any:
+    """A TOML value (`3000`, `1e3`, `true`, `"x"`, `[1, 2]`); a bare word is a string."""
+    try:
+        return tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        if raw and all(c.isalnum() or c in "-_." for c in raw):
+            return raw
+        raise ScenarioError(source, None, f"cannot parse value {raw!r}") from None
+
+
+def _assign(data: dict[str, Any], key: str, value: Any) -> None:
+    """Set `data[a][b][0]...` for key 'a.b.0...'; every step must already exist."""
+    node: Any = data
+    parts = key.split(".")
+    for depth, part in enumerate(parts):
+        here = ".".join(parts[: depth + 1])
+        last = depth == len(parts) - 1
+        if isinstance(node, list):
+            if not part.isdigit():
+                raise ScenarioError(f"--set {key}", here, "expected a list index")
+            if int(part) >= len(node):
+                raise ScenarioError(
+                    f"--set {key}", here, f"index out of range (the list has {len(node)} items)"
+                )
+            if last:
+                node[int(part)] = value
+            node = node[int(part)]
+        elif isinstance(node, dict):
+            if part not in node:
+                raise ScenarioError(
+                    f"--set {key}", here, "unknown key" + _did_you_mean(part, sorted(node))
+                )
+            if last:
+                node[part] = value
+            node = node[part]
+        else:
+            raise ScenarioError(f"--set {key}", here, "is a value, not a table or list")

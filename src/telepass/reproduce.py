@@ -1,0 +1,145 @@
+"""Section VI of the paper, reproduced: Fig. 3 (balances in free space) and Figs. 4-7.
+
+Each of the paper's statements about those figures is checked against a measured metric; the
+verdicts are computed here from the runs, and `summary.md` shows statement, measure and value.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from telepass.loading import load_scenario
+from telepass.plots import plot_balances
+from telepass.result import Result
+from telepass.simulate import simulate
+
+FIGURE_PRESETS = {"fig4": "none", "fig5": "standard", "fig6": "extended-full", "fig7": "extended"}
+FIG3_BALANCES = {"standard": "eq. (8), no device dynamics",
+                 "extended-full": "eq. (9): full compensation of the device dynamics",
+                 "extended": "partial compensation (preset 'extended')"}
+BOUNCE_EPISODES = 3  # "the slave bounces": at least this many contact episodes in a segment
+QUIET_FRACTION = 0.10  # extended's free-space damper RMS at most this fraction of standard's
+NEAR_ZERO_FRACTION = 0.10  # partial balance stays within this fraction of the full build-up
+
+
+@dataclass(frozen=True)
+class Claim:
+    figure: str
+    statement: str
+    measure: str
+    value: str
+    holds: bool
+
+
+def fig3_runs() -> dict[str, Result]:
+    """The three balances of Fig. 3 on one free-space motion with the damper off."""
+    scenario = load_scenario("free-space")
+    return {preset: simulate(scenario, preset) for preset in FIG3_BALANCES}
+
+
+def section6_runs() -> dict[str, Result]:
+    """The paper scenario with the presets of Figs. 4-7."""
+    scenario = load_scenario("paper")
+    return {fig: simulate(scenario, preset) for fig, preset in FIGURE_PRESETS.items()}
+
+
+def _segments(result: Result) -> list[dict]:
+    return result.metrics["segments"]
+
+
+def fig3_claims(runs: dict[str, Result]) -> list[Claim]:
+    std, full, part = runs["standard"], runs["extended-full"], runs["extended"]
+    half = len(full.H) // 2
+    build_up = float(full.H[-1])
+    part_abs = float(abs(part.H).max())
+    return [
+        Claim("Fig. 3", "the eq. (8) balance falls below zero in free space",
+              "min H (standard)", f"{std.H.min():.4f} J", bool(std.H.min() < 0)),
+        Claim("Fig. 3", "with full compensation (eq. 9) energy builds up",
+              "H at mid-run -> end (extended-full)", f"{full.H[half]:.4f} -> {build_up:.4f} J",
+              bool(build_up > full.H[half] > 0)),
+        Claim("Fig. 3", "partial compensation stays near zero",
+              f"max |H| (extended) vs {NEAR_ZERO_FRACTION:.0%} of the full build-up",
+              f"{part_abs:.4f} J vs {NEAR_ZERO_FRACTION * build_up:.4f} J",
+              bool(part_abs <= NEAR_ZERO_FRACTION * build_up)),
+    ]
+
+
+def section6_claims(runs: dict[str, Result]) -> list[Claim]:
+    none, std, full, ext = (_segments(runs[f]) for f in ("fig4", "fig5", "fig6", "fig7"))
+    std_rms = std[0]["free"]["damper_force_rms"]
+    ext_rms = ext[0]["free"]["damper_force_rms"]
+    e_std, e_ext = std[0]["contact"]["damper_energy"], ext[0]["contact"]["damper_energy"]
+    full_m = runs["fig6"].metrics
+
+    def episodes(segs: list[dict]) -> str:
+        return " / ".join(str(s["contact_episodes"]) for s in segs)
+
+    return [
+        Claim("Fig. 4", "without TDPC the first contact (450 N/m) is stable",
+              "contact episodes per segment", episodes(none), none[0]["contact_episodes"] == 1),
+        Claim("Fig. 4", "without TDPC the slave bounces on the 2000 N/m wall",
+              "contact episodes per segment", episodes(none),
+              none[1]["contact_episodes"] >= BOUNCE_EPISODES),
+        Claim("Fig. 5", "standard TDPC: the slave does not bounce",
+              "contact episodes per segment", episodes(std),
+              all(s["contact_episodes"] == 1 for s in std)),
+        Claim("Fig. 5", "standard TDPC: the damper is highly active in free space",
+              "free-space damper RMS force, segment 1", f"{std_rms:.3f} N", std_rms >= 0.5),
+        Claim("Fig. 6", "full compensation: the balance never goes negative",
+              "min H (extended-full)", f"{full_m['energy_balance_min']:.4f} J",
+              full_m["energy_balance_min"] >= 0.0),
+        Claim("Fig. 6", "full compensation: the damper never acts",
+              "damper energy (extended-full)", f"{full_m['damper_energy']:.4f} J",
+              full_m["damper_energy"] == 0.0),
+        Claim("Fig. 6", "full compensation: the slave bounces on the 2000 N/m wall",
+              "contact episodes per segment", episodes(full),
+              full[1]["contact_episodes"] >= BOUNCE_EPISODES),
+        Claim("Fig. 7", "extended TDPC: the slave does not bounce",
+              "contact episodes per segment", episodes(ext),
+              all(s["contact_episodes"] == 1 for s in ext)),
+        Claim("Fig. 7", "extended TDPC stays quiet in free space",
+              f"free-space damper RMS, segment 1, vs {QUIET_FRACTION:.0%} of standard's",
+              f"{ext_rms:.3f} N vs {QUIET_FRACTION * std_rms:.3f} N",
+              ext_rms <= QUIET_FRACTION * std_rms),
+        Claim("Fig. 7", "extended TDPC takes less energy than standard in the first contact",
+              "damper energy in contact, segment 1 (extended vs standard)",
+              f"{e_ext:.4f} J vs {e_std:.4f} J", e_ext < e_std),
+    ]
+
+
+def summary_markdown(claims: list[Claim]) -> str:
+    lines = [
+        "# telepass reproduce: Section VI of Franken et al. (ICRA 2011)",
+        "",
+        "Each statement of the paper about Figs. 3-7, beside what telepass measured.",
+        "",
+        "| figure | the paper says | measured | value | holds |",
+        "|---|---|---|---|---|",
+    ]
+    for c in claims:
+        lines.append(f"| {c.figure} | {c.statement} | {c.measure} | {c.value} | "
+                     f"{'yes' if c.holds else '**no**'} |")
+    held = sum(c.holds for c in claims)
+    lines += ["", f"{held} of {len(claims)} statements hold."]
+    return "\n".join(lines) + "\n"
+
+
+def reproduce(out: Path, formats: tuple[str, ...] = ("png",)) -> list[Claim]:
+    """Run Fig. 3 and Figs. 4-7, write figures, metrics.json and summary.md into `out`."""
+    out.mkdir(parents=True, exist_ok=True)
+    balances = fig3_runs()
+    runs = section6_runs()
+    for fmt in formats:
+        plot_balances(list(balances.values()), list(FIG3_BALANCES.values()),
+                      out / f"figure-fig3.{fmt}")
+        for fig, result in runs.items():
+            result.plot(out / f"figure-{fig}-{result.tdpc.preset}.{fmt}")
+    claims = fig3_claims(balances) + section6_claims(runs)
+    metrics = {"fig3": {p: r.metrics for p, r in balances.items()},
+               **{fig: {"preset": r.tdpc.preset, **r.metrics} for fig, r in runs.items()}}
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+    (out / "summary.md").write_text(summary_markdown(claims), encoding="utf-8")
+    return claims

@@ -1,0 +1,139 @@
+"""Scenario schema: one validated description of devices, controller, human, wall and TDPC.
+
+Unknown keys, wrong types, NaN/inf and out-of-range values are rejected by pydantic; the loader
+(`telepass.loading`) turns those rejections into one-line `ScenarioError`s.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+
+PRESET_NAMES = ("none", "standard", "extended-full", "extended", "extended-conservative")
+Preset = Literal["none", "standard", "extended-full", "extended", "extended-conservative"]
+Dissipation = Literal["always", "when-negative", "never"]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+
+class Device(_Strict):
+    """A 1-DOF rigid body with viscous friction, eq. (1)."""
+
+    mass: Positive  # kg
+    damping: NonNegative  # Ns/m
+    initial_position: float = 0.0  # m
+
+
+class Controller(_Strict):
+    """A bilateral controller; `telepass.controllers` turns it into gains."""
+
+    type: Literal["position-force", "position-position"] = "position-force"
+    kp: NonNegative  # N/m
+    kv: NonNegative  # Ns/m
+    position_scale: Positive  # mu
+    force_scale: Positive  # lam
+
+
+class SineSetpoint(_Strict):
+    type: Literal["sine"]
+    amplitude: float  # m
+    frequency: NonNegative  # Hz
+    phase: float = 0.0  # rad
+    offset: float = 0.0  # m
+
+
+class ConstantSetpoint(_Strict):
+    type: Literal["constant"]
+    position: float = 0.0  # m
+
+
+Setpoint = Annotated[SineSetpoint | ConstantSetpoint, Field(discriminator="type")]
+
+
+class Human(_Strict):
+    """A spring-damper between a set-point trajectory and the master handle."""
+
+    stiffness: NonNegative  # N/m
+    damping: NonNegative  # Ns/m
+    setpoint: Setpoint
+
+
+class Segment(_Strict):
+    start: NonNegative  # s
+    stiffness: NonNegative  # N/m
+
+
+class Environment(_Strict):
+    """A unilateral spring wall; the slave is in contact while q_s < wall_position."""
+
+    wall_position: float  # m
+    damping: NonNegative = 0.0  # Ns/m, only while in contact
+    segments: list[Segment] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _segments_ordered(self) -> Environment:
+        if self.segments[0].start != 0.0:
+            raise ValueError("segments: the first segment must start at 0")
+        starts = [s.start for s in self.segments]
+        if any(b <= a for a, b in zip(starts, starts[1:], strict=False)):
+            raise ValueError("segments: starts must be strictly increasing")
+        return self
+
+
+class Tdpc(_Strict):
+    """Time Domain Passivity Control: a preset, optionally refined option by option."""
+
+    preset: Preset = "extended"
+    alpha: NonNegative = 1000.0  # eq. (16) gain, Ns/(m J)
+    max_damping: Positive | None = None  # Ns/m; None: unlimited, as in the paper
+    device_dynamics: bool | None = None  # None: from the preset
+    master_dissipation: Dissipation | None = None
+    slave_dissipation: Dissipation | None = None
+    energy_scaling: bool | None = None
+
+
+class Sensors(_Strict):
+    velocity: Literal["backward-difference", "measured"] = "backward-difference"
+
+
+class Integrator(_Strict):
+    """Plant integration between samples: classical RK4 with at least `substeps` steps."""
+
+    substeps: int = Field(default=2, ge=1, le=10_000)
+
+
+MAX_SAMPLES = 100_000_000
+
+
+class Scenario(_Strict):
+    name: str = Field(min_length=1)
+    description: str = ""
+    duration: Positive  # s
+    sample_rate: Positive = 1000.0  # Hz
+    master: Device
+    slave: Device
+    controller: Controller
+    human: Human
+    environment: Environment
+    tdpc: Tdpc = Tdpc()
+    sensors: Sensors = Sensors()
+    integrator: Integrator = Integrator()
+
+    @model_validator(mode="after")
+    def _bounded_length(self) -> Scenario:
+        if self.duration * self.sample_rate > MAX_SAMPLES:
+            raise ValueError(f"duration: more than {MAX_SAMPLES} samples at this sample_rate")
+        if self.duration * self.sample_rate < 1:
+            raise ValueError("duration: shorter than one sample period")
+        return self
+
+    @property
+    def n_samples(self) -> int:
+        """Number of sample periods; samples are k = 0 .. n_samples."""
+        return int(round(self.duration * self.sample_rate))

@@ -1,0 +1,140 @@
+"""Time Domain Passivity Control: the energy balance family (eq. 7-15) and the damper (eq. 16).
+
+Presets are names for combinations of the fine-grained options; there is one code path.
+
+Timing convention (also in the README): at sample k the positions q(k) are measured; the
+actuator forces computed at sample k-1 were held (zero-order hold) over [t_{k-1}, t_k), so
+the energy increment that belongs to period k is  dH(k) = -F(k-1) (q(k) - q(k-1))  (eq. 7).
+H(k) includes period k; the damper force computed from H(k) is held over [t_k, t_{k+1}).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numba import njit
+
+from telepass.scenario import Controller, Tdpc
+
+NEVER, ALWAYS, WHEN_NEGATIVE = 0, 1, 2
+_DISSIPATION_CODES = {"never": NEVER, "always": ALWAYS, "when-negative": WHEN_NEGATIVE}
+
+# Each preset fixes the fine-grained options; None entries mean "no TDPC at all".
+PRESETS: dict[str, dict[str, object]] = {
+    "none": {"enabled": False, "device_dynamics": False, "master_dissipation": "never",
+             "slave_dissipation": "never", "energy_scaling": False},
+    "standard": {"enabled": True, "device_dynamics": False, "master_dissipation": "never",
+                 "slave_dissipation": "never", "energy_scaling": False},
+    "extended-full": {"enabled": True, "device_dynamics": True, "master_dissipation": "always",
+                      "slave_dissipation": "always", "energy_scaling": True},
+    "extended": {"enabled": True, "device_dynamics": True,
+                 "master_dissipation": "when-negative", "slave_dissipation": "always",
+                 "energy_scaling": True},
+    "extended-conservative": {"enabled": True, "device_dynamics": True,
+                              "master_dissipation": "when-negative",
+                              "slave_dissipation": "when-negative", "energy_scaling": True},
+}
+
+
+@dataclass(frozen=True)
+class TdpcOptions:
+    """The resolved options of one run."""
+
+    preset: str
+    enabled: bool
+    device_dynamics: bool
+    master_dissipation: str
+    slave_dissipation: str
+    energy_scaling: bool
+    alpha: float
+    max_damping: float | None
+
+    def as_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+def resolve(section: Tdpc, preset: str | None = None) -> TdpcOptions:
+    """Options from a scenario's [tdpc] section; `preset` replaces the section's preset.
+
+    Explicit fine-grained keys in the section refine the preset (except under `none`).
+    """
+    name = preset or section.preset
+    options = dict(PRESETS[name])
+    if options["enabled"]:
+        for key in ("device_dynamics", "master_dissipation", "slave_dissipation",
+                    "energy_scaling"):
+            value = getattr(section, key)
+            if value is not None:
+                options[key] = value
+    return TdpcOptions(preset=name, alpha=section.alpha, max_damping=section.max_damping,
+                       **options)  # type: ignore[arg-type]
+
+
+def kernel_parameters(options: TdpcOptions, controller: Controller) -> np.ndarray:
+    """Flat numbers for the kernel: enabled, dynamics, dissipation codes, scale, alpha, d_max."""
+    scale = controller.force_scale / controller.position_scale if options.energy_scaling else 1.0
+    d_max = np.inf if options.max_damping is None else options.max_damping
+    return np.array([
+        float(options.enabled), float(options.device_dynamics),
+        _DISSIPATION_CODES[options.master_dissipation],
+        _DISSIPATION_CODES[options.slave_dissipation], scale, options.alpha, d_max,
+    ])
+
+
+@njit(cache=True)
+def actuator_energy(F_held: float, dq: float) -> float:
+    """Energy exchanged between controller and device in one period, eq. (7): -F_a dq_a."""
+    return -F_held * dq
+
+
+@njit(cache=True)
+def kinetic_coenergy(M: float, v: float) -> float:
+    """Kinetic co-energy of a device at one sample, eq. (11): M v^2 / 2."""
+    return 0.5 * M * v * v
+
+
+@njit(cache=True)
+def viscous_dissipation(B: float, dq: float, T: float) -> float:
+    """Energy dissipated by viscous friction in one period, eq. (12): B dq^2 / T."""
+    return B * dq * dq / T
+
+
+@njit(cache=True)
+def balance_update(H, dH_m, dH_s, dK_m, dK_s, dR_m, dR_s, dynamics, diss_m, diss_s, scale):
+    """The monitored balance after one period.
+
+    eq. (8): H += dH_Im + dH_Is (standard);
+    eq. (10): with device dynamics, each side adds its co-energy change dK and, by its
+    dissipation mode, its dissipation dR: `ALWAYS`, or `WHEN_NEGATIVE` (only when the balance
+    would otherwise be negative, Section V-B), or `NEVER`;
+    eq. (15): the slave side is weighed by `scale` = lam/mu (1 without energy scaling).
+    """
+    master = dH_m
+    slave = dH_s
+    if dynamics:
+        master += dK_m
+        slave += dK_s
+    if diss_m == ALWAYS:
+        master += dR_m
+    if diss_s == ALWAYS:
+        slave += dR_s
+    H_new = H + master + scale * slave
+    if H_new < 0.0:
+        if diss_m == WHEN_NEGATIVE:
+            H_new += dR_m
+        if diss_s == WHEN_NEGATIVE:
+            H_new += scale * dR_s
+    return H_new
+
+
+@njit(cache=True)
+def modulated_damping(H: float, alpha: float, d_max: float) -> float:
+    """Damping of the modulated damper, eq. (16): d = -alpha H if H < 0, else 0; at most d_max.
+
+    The damper force is F_pas = -d v_m.
+    """
+    if H >= 0.0:
+        return 0.0
+    d = -alpha * H
+    return d if d < d_max else d_max
