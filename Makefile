@@ -25,6 +25,7 @@ run: $(VENV)/.installed
 	$(BIN)/telepass run
 
 test: $(VENV)/.installed-test
+	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/python -m pytest
 
 lint: $(VENV)/.installed-test

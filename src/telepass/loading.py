@@ -56,11 +56,13 @@ def _read(name_or_path: str | Path) -> tuple[str, dict[str, Any]]:
     source = str(path)
     if not path.exists():
         choices = ", ".join(builtin_names())
-        raise ScenarioError(source, None, f"no such file or built-in scenario (built-ins: {choices})")
+        raise ScenarioError(source, None,
+                            f"no such file or built-in scenario (built-ins: {choices})")
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(source, None, f"cannot read: {getattr(exc, 'strerror', None) or exc}")
+        reason = getattr(exc, "strerror", None) or exc
+        raise ScenarioError(source, None, f"cannot read: {reason}") from None
     return source, _parse_toml(text, source)
 
 
@@ -75,34 +77,41 @@ def _validate(data: dict[str, Any], source: str, overridden: set[str]) -> Scenar
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
-        key, problem = _describe(exc.errors()[0], data)
-        hits = [k for k in overridden if key == k or key.startswith(k + ".")]
-        where = f"--set {hits[0]}" if hits else source
-        raise ScenarioError(where, key, problem) from None
+        # An unknown key is the likeliest cause of the other errors: report it first.
+        errors = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
+        key, problem = _describe(errors[0], data)
+        related = any(key.startswith(k) or k.startswith(key) for k in overridden)
+        raise ScenarioError("--set" if related else source, key, problem) from None
 
 
 def _describe(error: dict[str, Any], data: dict[str, Any]) -> tuple[str, str]:
     """Key path and problem of one pydantic error, with union tags dropped from the path."""
     path: list[str] = []
     node: Any = data
-    for part in error["loc"]:
+    loc = error["loc"]
+    for i, part in enumerate(loc):
         if isinstance(node, dict) and part in node:
             node = node[part]
         elif isinstance(node, list) and isinstance(part, int) and part < len(node):
             node = node[part]
-        elif error["type"] != "extra_forbidden" or part != error["loc"][-1]:
+        elif i < len(loc) - 1:
             continue  # a discriminated-union tag, not a key of the document
         path.append(str(part))
+    kind = error["type"]
     problem = str(error["msg"]).removeprefix("Value error, ")
-    if error["type"] == "extra_forbidden":
+    if kind == "extra_forbidden":
         problem = "unknown key" + _did_you_mean(path[-1], _siblings(path[:-1]))
-    elif ": " in problem and problem.split(": ", 1)[0].isidentifier():
-        field, problem = problem.split(": ", 1)  # raised by a model validator about one field
-        path.append(field)
-    elif error["type"] == "missing":
+    elif kind == "missing":
         problem = "missing required key"
-    if "input" in error and error["type"] not in ("missing", "extra_forbidden"):
-        problem += f" (got {error['input']!r})"
+    elif kind == "union_tag_invalid":
+        ctx = error.get("ctx", {})
+        path.append("type")
+        problem = f"unknown type {ctx.get('tag')!r} (expected {ctx.get('expected_tags')})"
+    elif kind == "value_error" and ": " in problem:
+        field, problem = problem.split(": ", 1)  # a model validator names its field first
+        path.extend(field.split("."))
+    elif not isinstance(error.get("input"), dict | list):
+        problem += f" (got {error.get('input')!r})"
     return ".".join(path) or "(top level)", problem
 
 
@@ -146,19 +155,19 @@ def _parse_overrides(overrides: list[str] | dict[str, Any]) -> dict[str, Any]:
         key, sep, raw = item.partition("=")
         key = key.strip()
         if not sep or not key:
-            raise ScenarioError(f"--set {item}", None, "expected KEY=VALUE")
-        pairs[key] = parse_value(raw.strip(), f"--set {key}")
+            raise ScenarioError("--set", item, "expected KEY=VALUE")
+        pairs[key] = parse_value(raw.strip(), key)
     return pairs
 
 
-def parse_value(raw: str, source: str) -> Any:
+def parse_value(raw: str, key: str, source: str = "--set") -> Any:
     """A TOML value (`3000`, `1e3`, `true`, `"x"`, `[1, 2]`); a bare word is a string."""
     try:
         return tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         if raw and all(c.isalnum() or c in "-_." for c in raw):
             return raw
-        raise ScenarioError(source, None, f"cannot parse value {raw!r}") from None
+        raise ScenarioError(source, key, f"cannot parse value {raw!r}") from None
 
 
 def _assign(data: dict[str, Any], key: str, value: Any) -> None:
@@ -170,10 +179,10 @@ def _assign(data: dict[str, Any], key: str, value: Any) -> None:
         last = depth == len(parts) - 1
         if isinstance(node, list):
             if not part.isdigit():
-                raise ScenarioError(f"--set {key}", here, "expected a list index")
+                raise ScenarioError("--set", here, "expected a list index")
             if int(part) >= len(node):
                 raise ScenarioError(
-                    f"--set {key}", here, f"index out of range (the list has {len(node)} items)"
+                    "--set", here, f"index out of range (the list has {len(node)} items)"
                 )
             if last:
                 node[int(part)] = value
@@ -181,10 +190,10 @@ def _assign(data: dict[str, Any], key: str, value: Any) -> None:
         elif isinstance(node, dict):
             if part not in node:
                 raise ScenarioError(
-                    f"--set {key}", here, "unknown key" + _did_you_mean(part, sorted(node))
+                    "--set", here, "unknown key" + _did_you_mean(part, sorted(node))
                 )
             if last:
                 node[part] = value
             node = node[part]
         else:
-            raise ScenarioError(f"--set {key}", here, "is a value, not a table or list")
+            raise ScenarioError("--set", here, "is a value, not a table or list")

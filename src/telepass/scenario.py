@@ -79,10 +79,11 @@ class Environment(_Strict):
     @model_validator(mode="after")
     def _segments_ordered(self) -> Environment:
         if self.segments[0].start != 0.0:
-            raise ValueError("segments: the first segment must start at 0")
-        starts = [s.start for s in self.segments]
-        if any(b <= a for a, b in zip(starts, starts[1:], strict=False)):
-            raise ValueError("segments: starts must be strictly increasing")
+            raise ValueError("segments.0.start: the first segment must start at 0")
+        for i in range(1, len(self.segments)):
+            if self.segments[i].start <= self.segments[i - 1].start:
+                raise ValueError(f"segments.{i}.start: must be later than the start of segment "
+                                 f"{i - 1} ({self.segments[i - 1].start} s)")
         return self
 
 

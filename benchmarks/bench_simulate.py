@@ -1,0 +1,56 @@
+"""Median wall time of one 15 s paper-scenario run per TDPC preset, after a warm-up.
+
+Run: .venv/bin/python benchmarks/bench_simulate.py [--repeat N]
+Also times the CLI end to end (`telepass run --tdpc extended`, compiled code cached on disk).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+import telepass
+from telepass.kernel import SIGNALS, run_kernel
+from telepass.simulate import kernel_inputs
+from telepass.tdpc import resolve
+
+
+def median_seconds(fn, repeat: int) -> float:
+    fn()  # warm-up: loads or compiles the kernel
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeat", type=int, default=30)
+    args = parser.parse_args()
+    sc = telepass.load_scenario("paper")
+    print(f"paper scenario: {sc.duration:g} s at {sc.sample_rate:g} Hz, "
+          f"median of {args.repeat} after a warm-up")
+    for preset in ("none", "standard", "extended-full", "extended"):
+        inputs = kernel_inputs(sc, resolve(sc.tdpc, preset))
+        out = np.zeros((len(SIGNALS), sc.n_samples + 1))
+        kernel = median_seconds(lambda inputs=inputs, out=out: run_kernel(*inputs, out),
+                                args.repeat)
+        whole = median_seconds(lambda preset=preset: telepass.simulate(sc, preset), args.repeat)
+        print(f"  {preset:14s} simulate() {whole * 1e3:7.2f} ms   kernel alone "
+              f"{kernel * 1e3:7.2f} ms")
+    with tempfile.TemporaryDirectory() as out_dir:
+        cmd = [sys.executable, "-m", "telepass", "run", "--tdpc", "extended", "--out", out_dir]
+        wall = median_seconds(lambda: subprocess.run(cmd, check=True, capture_output=True), 5)
+    print(f"  CLI `telepass run --tdpc extended` (cached compile): {wall:.2f} s wall, median of 5")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,3 @@
+from telepass.cli import main
+
+main()

@@ -1,0 +1,56 @@
+"""The command line as a user meets it: files written, one-line errors, exit code 2."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from typer.testing import CliRunner
+
+from telepass.cli import app
+
+runner = CliRunner()
+
+
+def test_run_writes_metrics_timeseries_and_figures(tmp_path):
+    out = tmp_path / "o"
+    result = runner.invoke(app, ["run", "paper", "--tdpc", "standard", "--tdpc", "none",
+                                 "--out", str(out), "--format", "png", "--format", "svg"])
+    assert result.exit_code == 0, result.output
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["figure-none.png", "figure-none.svg", "figure-standard.png",
+                     "figure-standard.svg", "metrics.json", "timeseries-none.csv",
+                     "timeseries-standard.csv"]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["scenario"] == "paper"
+    assert list(metrics["runs"]) == ["standard", "none"]
+    assert "standard" in result.output
+
+
+def test_run_json_prints_metrics_json(tmp_path):
+    result = runner.invoke(app, ["run", "paper", "--tdpc", "extended", "--json",
+                                 "--out", str(tmp_path), "--set", "duration=2"])
+    assert result.exit_code == 0, result.output
+    printed = json.loads(result.stdout)
+    assert printed == json.loads((tmp_path / "metrics.json").read_text())
+    run = printed["runs"]["extended"]
+    assert set(run) >= {"segments", "energy_balance_min", "energy_balance_max",
+                        "damper_energy", "position_tracking_rms", "diverged"}
+    assert set(run["segments"][0]) == {"start", "end", "stiffness", "contact_episodes",
+                                       "max_penetration", "free", "contact"}
+
+
+@pytest.mark.parametrize("args", [
+    ["run", "paper", "--set", "controller.kpp=1"],
+    ["run", "no-such-scenario"],
+    ["run", "paper", "--tdpc", "fancy"],
+    ["run", "paper", "--format", "gif"],
+])
+def test_bad_input_is_one_line_and_exit_code_2(tmp_path, args):
+    proc = subprocess.run([sys.executable, "-m", "telepass", *args, "--out", str(tmp_path)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("telepass: error: "), proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert list(tmp_path.iterdir()) == []  # nothing written
