@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich import box
 from rich.console import Console
 from rich.table import Table
 
@@ -22,6 +23,11 @@ SetOption = Annotated[list[str] | None, typer.Option(
     "--set", help="Override a scenario field, e.g. controller.kp=3000 (repeatable).")]
 FormatOption = Annotated[list[str] | None, typer.Option(
     "--format", help="Figure format: png (default), svg or pdf (repeatable).")]
+
+
+def _console() -> Console:
+    """stdout console, at least 110 columns wide so tables are not truncated in pipes/logs."""
+    return Console(width=max(Console().width, 110))
 
 
 def _fail(message: str, code: int) -> typer.Exit:
@@ -82,14 +88,11 @@ def run(
 
 
 def _print_runs(name: str, runs: dict[str, dict], directory: Path) -> None:
-    table = Table(title=f"telepass run: {name}")
-    table.add_column("preset")
-    table.add_column("contact episodes\nper segment", justify="right")
-    table.add_column("free-space damper\nRMS force [N]", justify="right")
-    table.add_column("damper\nenergy [J]", justify="right")
-    table.add_column("H min [J]", justify="right")
-    table.add_column("H max [J]", justify="right")
-    table.add_column("diverged")
+    table = Table(title=f"telepass run: {name}", box=box.SIMPLE,
+                  caption="episodes and free-space damper RMS force per segment (a / b)")
+    for column in ("preset", "episodes", "free RMS [N]", "damper [J]", "H min [J]",
+                   "H max [J]", "diverged"):
+        table.add_column(column, no_wrap=True, justify="left" if column == "preset" else "right")
     for preset, m in runs.items():
         segs = m["segments"]
         table.add_row(
@@ -101,7 +104,7 @@ def _print_runs(name: str, runs: dict[str, dict], directory: Path) -> None:
             f"{m['energy_balance_max']:.4f}",
             f"yes, at {m['diverged_at']:.3f} s" if m["diverged"] else "no",
         )
-    console = Console()
+    console = _console()
     console.print(table)
     console.print(f"written to {directory}/", highlight=False)
 
@@ -125,7 +128,7 @@ def reproduce(
         table.add_column(column)
     for c in claims:
         table.add_row(c.figure, c.statement, c.value, "yes" if c.holds else "NO")
-    console = Console()
+    console = _console()
     console.print(table)
     console.print(f"{sum(c.holds for c in claims)} of {len(claims)} statements hold; "
                   f"written to {out}/", highlight=False)
