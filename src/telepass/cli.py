@@ -134,5 +134,65 @@ def reproduce(
                   f"written to {out}/", highlight=False)
 
 
+@app.command()
+def design(
+    scenario: Annotated[str, typer.Argument(help="Built-in scenario name or TOML file.")] = "paper",
+    ke_max: Annotated[float | None, typer.Option(
+        "--ke-max", help="Largest environment stiffness [N/m]. Default: the stiffest segment.")
+    ] = None,
+    set_: SetOption = None,
+    out: Annotated[Path | None, typer.Option(help="Write figures (PNG) into this directory.")
+                   ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
+    fmt: FormatOption = None,
+) -> None:
+    """Frequency-domain design: two-port passivity, absolute stability, bounded environment."""
+    from telepass.analysis.design import design_report
+    from telepass.loading import load_scenario
+
+    try:
+        formats = _formats(fmt)
+        sc = load_scenario(scenario, set_ or [])
+        report = design_report(sc, ke_max)
+    except ScenarioError as exc:
+        raise _fail(str(exc), 2) from None
+    if out is not None:
+        from telepass.design_plots import plot_bound_map, plot_eta, plot_re_zin
+
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            for ext in formats:
+                plot_bound_map(sc, report, out / f"design-bound.{ext}")
+                plot_re_zin(sc, report["bounded_environment"]["ke_max"],
+                            out / f"design-re-zin.{ext}")
+                plot_eta(sc, out / f"design-eta.{ext}")
+        except OSError as exc:
+            raise _fail(f"{out}: cannot write output: {exc.strerror or exc}", 1) from None
+    if as_json:
+        sys.stdout.write(json.dumps(report, indent=2) + "\n")
+        return
+    _print_design(sc.name, report, out)
+
+
+def _print_design(name: str, r: dict, out: Path | None) -> None:
+    be, ab = r["bounded_environment"], r["absolute_stability"]
+    guaranteed = be["guaranteed_ke_max"]
+    as_max = "none" if ab["mu_lambda_max"] is None else f"{ab['mu_lambda_max']:.4f}"
+    bep_max = "unbounded" if be["mu_lambda_max"] is None else f"{be['mu_lambda_max']:.4f}"
+    lines = [
+        f"telepass design: {name}   (mu*lam = {r['mu_lambda']:.4g})",
+        f"  two-port passive (Raisbeck):        {'yes' if r['two_port_passive'] else 'no'}",
+        f"  absolutely stable (Llewellyn):      {'yes' if ab['stable'] else 'no'}"
+        f"   largest mu*lam {as_max}",
+        f"  BEP, springs up to {be['ke_max']:g} N/m:  {'passive' if be['passive'] else 'not passive'}"
+        f"   largest mu*lam {bep_max}",
+        "  this mu*lam is guaranteed for walls up to "
+        + ("every stiffness" if guaranteed is None else f"{guaranteed:.4g} N/m"),
+    ]
+    if out is not None:
+        lines.append(f"figures written to {out}/")
+    _console().print("\n".join(lines), highlight=False, markup=False)
+
+
 def main() -> None:
     app()

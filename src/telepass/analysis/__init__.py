@@ -1,0 +1,1 @@
+"""Frequency-domain analysis (Section III-A): two-ports, passivity and stability criteria."""

@@ -1,0 +1,169 @@
+"""Passivity and stability criteria on the two-port (Section III-A), evaluated numerically.
+
+Every criterion is a minimum over frequency (and, for BEP, over the environment class). A grid
+alone can miss a narrow resonance, so the minimum is refined around each local grid minimum
+with a bounded scalar (or simplex) minimiser.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize
+
+from telepass.analysis.twoport import (
+    Chain,
+    environment_impedance,
+    hybrid,
+    input_impedance,
+    terminated_poles,
+)
+
+N_OMEGA = 400  # grid points over the frequency band
+N_STIFFNESS = 48  # grid points over the environment class
+POLE_TOL = 1e-9  # a pole with Re s > POLE_TOL * |s| (+ POLE_TOL) is in the right half-plane
+N_REFINE = 4  # local grid minima refined
+
+
+@dataclass(frozen=True)
+class Verdict:
+    holds: bool
+    margin: float  # minimum of the criterion's margin function (>= 0 passes)
+    worst_omega: float  # rad/s where the margin is smallest
+    worst_stiffness: float | None = None  # N/m, BEP only
+
+
+def omega_grid(chain: Chain, k_max: float = 0.0, n: int = N_OMEGA) -> np.ndarray:
+    """Log grid spanning three decades either side of the chain's own rates (rad/s)."""
+    g = np.abs(chain.G)
+    k = g[1, 1] + g[0, 1] + k_max
+    rates = [np.sqrt(k / chain.M_s), np.sqrt(g[1, 0] / chain.M_s) if g[1, 0] else 0.0,
+             (chain.B_s + g[1, 3]) / chain.M_s, chain.B_m / chain.M_m, 1.0]
+    rates = [r for r in rates if r > 0]
+    return np.logspace(np.log10(min(rates)) - 3, np.log10(max(rates)) + 3, n)
+
+
+def _local_minima(values: np.ndarray, count: int) -> np.ndarray:
+    """Indices of the `count` lowest local minima of a 1-D array (ends included)."""
+    padded = np.concatenate([[np.inf], values, [np.inf]])
+    is_min = (padded[1:-1] <= padded[:-2]) & (padded[1:-1] <= padded[2:])
+    idx = np.flatnonzero(is_min)
+    return idx[np.argsort(values[idx])][:count]
+
+
+def refined_minimum(fun, x: np.ndarray, refine: bool = True) -> tuple[float, float]:
+    """(min, argmin) of a vectorised `fun` over [x[0], x[-1]]: grid, then bounded refinement."""
+    values = fun(x)
+    best_i = int(np.argmin(values))
+    best = (float(values[best_i]), float(x[best_i]))
+    if not refine:
+        return best
+    for i in _local_minima(values, N_REFINE):
+        lo, hi = x[max(i - 1, 0)], x[min(i + 1, len(x) - 1)]
+        res = scipy.optimize.minimize_scalar(lambda v: float(fun(np.array([v]))[0]),
+                                             bounds=(lo, hi), method="bounded",
+                                             options={"xatol": 1e-10 * max(1.0, abs(lo))})
+        if res.fun < best[0]:
+            best = (float(res.fun), float(res.x))
+    return best
+
+
+def rhp_poles(chain: Chain, K_e: float = 0.0, B_e: float = 0.0) -> np.ndarray:
+    poles = terminated_poles(chain, K_e, B_e)
+    return poles[poles.real > POLE_TOL * (1.0 + np.abs(poles))]
+
+
+def raisbeck(chain: Chain, refine: bool = True) -> Verdict:
+    """Two-port passivity (Raisbeck): h(jw) + h(jw)^H >= 0 for all w and no RHP poles.
+
+    Margin: the smallest eigenvalue of the Hermitian part of h over frequency.
+    """
+    def fun(log_w):
+        h = hybrid(chain, 10.0 ** log_w)
+        herm = 0.5 * (h + np.conj(np.swapaxes(h, 1, 2)))
+        return np.linalg.eigvalsh(herm)[:, 0]
+
+    margin, x = refined_minimum(fun, np.log10(omega_grid(chain)), refine)
+    return Verdict(margin >= 0.0 and rhp_poles(chain).size == 0, margin, 10.0**x)
+
+
+def llewellyn_eta(h: np.ndarray) -> np.ndarray:
+    """Llewellyn's eta(w) = (2 Re h11 Re h22 - Re(h12 h21)) / |h12 h21|."""
+    p = h[:, 0, 1] * h[:, 1, 0]
+    return (2.0 * h[:, 0, 0].real * h[:, 1, 1].real - p.real) / np.abs(p)
+
+
+def _llewellyn_margin(h: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """min(Re h11, Re h22, eta - 1), computed without cancellation, times a positive weight.
+
+    eta - 1 = (2 Re h11 Re h22 - (Re p + |p|)) / |p| with p = h12 h21; for Re p < 0,
+    Re p + |p| = (Im p)^2 / (|p| - Re p). The weight makes the DC limit (where eta -> 1 for
+    position-coupled chains) finite, so the margin changes sign at the bound.
+    """
+    p = h[:, 0, 1] * h[:, 1, 0]
+    r11, r22, ap = h[:, 0, 0].real, h[:, 1, 1].real, np.abs(p)
+    safe = np.where(p.real < 0, ap - p.real, 1.0)
+    plus = np.where(p.real < 0, p.imag**2 / safe, p.real + ap)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        eta_minus_1 = np.where(ap > 0, (2 * r11 * r22 - plus) / ap, np.inf)
+    return np.minimum(np.minimum(r11, r22), eta_minus_1) * weight
+
+
+def llewellyn(chain: Chain, refine: bool = True) -> Verdict:
+    """Absolute stability (Llewellyn): Re h11 >= 0, Re h22 >= 0, eta >= 1, no RHP poles."""
+    grid = omega_grid(chain)
+    w0 = grid[0] * 1e3  # the chain's slowest rate
+
+    def fun(log_w):
+        w = 10.0 ** log_w
+        return _llewellyn_margin(hybrid(chain, w), 1.0 + (w0 / w) ** 2)
+
+    margin, x = refined_minimum(fun, np.log10(grid), refine)
+    return Verdict(margin >= 0.0 and rhp_poles(chain).size == 0, margin, 10.0**x)
+
+
+def bep(chain: Chain, ke_max: float, be_range: tuple[float, float] = (0.0, 0.0),
+        refine: bool = True) -> Verdict:
+    """Bounded Environment Passivity: Z_in positive real for every wall 0 <= K_e <= ke_max
+    (and B_e in `be_range`): no RHP poles and Re Z_in(jw) >= 0 for all w.
+
+    Margin: min Re Z_in over the class and frequency (Ns/m); the search is a grid over
+    (log K_e, log w) and B_e at its bounds, refined with a bounded simplex from the lowest
+    local grid minima. K_e = 0 (free space) is included.
+    """
+    omegas = omega_grid(chain, ke_max)
+    log_w = np.log10(omegas)
+    log_k = np.log10(np.geomspace(ke_max * 1e-9, ke_max, N_STIFFNESS))
+    best = (np.inf, 0.0, 0.0, 0.0)
+    for B_e in sorted(set(be_range)):
+        def re_zin(lk, lw, B_e=B_e):
+            h = hybrid(chain, 10.0 ** lw)
+            return input_impedance(h, environment_impedance(10.0 ** lw, 10.0 ** lk, B_e)).real
+
+        h = hybrid(chain, omegas)
+        free = input_impedance(h, environment_impedance(omegas, 0.0, B_e)).real
+        i0 = int(np.argmin(free))
+        if free[i0] < best[0]:
+            best = (float(free[i0]), float(omegas[i0]), 0.0, B_e)
+        Z_e = environment_impedance(omegas[None, :], 10.0 ** log_k[:, None], B_e)
+        grid = input_impedance(h[None, ...], Z_e).real  # (n_K, n_omega)
+        order = np.argsort(grid, axis=None)[: N_REFINE if refine else 1]
+        for flat in order:
+            i, j = np.unravel_index(flat, grid.shape)
+            cand = (float(grid[i, j]), float(omegas[j]), float(10.0 ** log_k[i]), B_e)
+            if refine:
+                box = [(log_k[max(i - 1, 0)], log_k[min(i + 1, len(log_k) - 1)]),
+                       (log_w[max(j - 1, 0)], log_w[min(j + 1, len(log_w) - 1)])]
+                res = scipy.optimize.minimize(
+                    lambda x, f=re_zin: float(f(x[0], np.array([x[1]]))[0]),
+                    x0=[log_k[i], log_w[j]], method="Nelder-Mead", bounds=box,
+                    options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 400})
+                if res.fun < cand[0]:
+                    cand = (float(res.fun), float(10.0 ** res.x[1]), float(10.0 ** res.x[0]),
+                            B_e)
+            if cand[0] < best[0]:
+                best = cand
+    stable = all(rhp_poles(chain, k, b).size == 0
+                 for k in (0.0, best[2], ke_max) for b in sorted(set(be_range)))
+    return Verdict(best[0] >= 0.0 and stable, best[0], best[1], best[2])

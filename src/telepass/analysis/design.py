@@ -1,0 +1,103 @@
+"""Design questions: how large may mu*lam be, and for which walls is a design guaranteed?
+
+Each answer is a root of a criterion's margin (brentq on a bracket found by doubling), so the
+numeric bounds can be checked against the closed forms of eq. (5) and eq. (6).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import scipy.optimize
+
+from telepass.analysis.criteria import Verdict, bep, llewellyn, raisbeck
+from telepass.analysis.twoport import Chain
+from telepass.errors import ScenarioError
+from telepass.scenario import Scenario
+
+RTOL = 1e-9
+HUGE_STIFFNESS = 1e12  # N/m: a design passing here is taken as guaranteed for every stiffness
+
+
+def chain_with_mu_lambda(scenario: Scenario, mu_lambda: float) -> Chain:
+    """The scenario's chain with lam set so that mu*lam = mu_lambda (mu kept)."""
+    c = scenario.controller
+    controller = c.model_copy(update={"force_scale": mu_lambda / c.position_scale})
+    return Chain.of(scenario.master, scenario.slave, controller)
+
+
+def _signed(verdict: Verdict) -> float:
+    """Margin that is negative whenever the verdict fails (RHP poles included)."""
+    return verdict.margin if verdict.holds else min(verdict.margin, -1e-300)
+
+
+def largest_passing(margin: Callable[[float], float], start: float, log: bool = False,
+                    limit: float = 1e12) -> float | None:
+    """Largest x > 0 with margin(x) >= 0, for a margin that decreases through zero once.
+
+    None when margin(limit) still passes. With `log`, the search runs in log10(x).
+    """
+    f = (lambda y: margin(10.0**y)) if log else margin
+    to_x = (lambda y: 10.0**y) if log else (lambda y: y)
+    lo = math.log10(start) if log else start
+    step = 1.0 if log else start
+    if f(lo) < 0:
+        while f(lo) < 0:
+            lo = lo - step if log else lo / 2
+            if (log and lo < -12) or (not log and lo < start * 1e-12):
+                return 0.0
+        hi = lo + step if log else lo * 2
+    else:
+        hi = lo
+        while f(hi) >= 0:
+            lo, hi = hi, (hi + step if log else hi * 2)
+            if to_x(hi) > limit:
+                return None if f(math.log10(limit) if log else limit) >= 0 else _root(
+                    f, lo, math.log10(limit) if log else limit, to_x)
+    return _root(f, lo, hi, to_x)
+
+
+def _root(f, lo: float, hi: float, to_x) -> float:
+    y = scipy.optimize.brentq(f, lo, hi, xtol=RTOL * max(abs(lo), 1e-12), rtol=RTOL)
+    return float(to_x(y))
+
+
+def absolute_stability_limit(scenario: Scenario) -> float | None:
+    """Largest mu*lam for Llewellyn's absolute stability (numeric; eq. 5 for P-F)."""
+    return largest_passing(lambda x: _signed(llewellyn(chain_with_mu_lambda(scenario, x))), 0.1)
+
+
+def bep_limit(scenario: Scenario, ke_max: float) -> float | None:
+    """Largest mu*lam for BEP with springs 0 <= K_e <= ke_max (numeric; eq. 6 for P-F)."""
+    return largest_passing(
+        lambda x: _signed(bep(chain_with_mu_lambda(scenario, x), ke_max)), 0.1)
+
+
+def bep_guaranteed_ke_max(scenario: Scenario) -> float | None:
+    """Largest K_e_max for which the scenario's mu*lam is BEP-guaranteed; None: every one."""
+    chain = Chain.from_scenario(scenario)
+    return largest_passing(lambda k: _signed(bep(chain, k)), 100.0, log=True,
+                           limit=HUGE_STIFFNESS)
+
+
+def design_report(scenario: Scenario, ke_max: float | None = None) -> dict[str, Any]:
+    """The `telepass design --json` answer (see the README)."""
+    if ke_max is None:
+        ke_max = max(seg.stiffness for seg in scenario.environment.segments)
+    if not (ke_max > 0 and math.isfinite(ke_max)):
+        raise ScenarioError("--ke-max", None, f"must be a finite stiffness > 0 (got {ke_max})")
+    c = scenario.controller
+    mu_lambda = c.position_scale * c.force_scale
+    chain = Chain.from_scenario(scenario)
+    as_max = absolute_stability_limit(scenario)
+    bep_max = bep_limit(scenario, ke_max)
+    return {
+        "mu_lambda": mu_lambda,
+        "two_port_passive": raisbeck(chain).holds,
+        "absolute_stability": {"mu_lambda_max": as_max, "stable": llewellyn(chain).holds},
+        "bounded_environment": {"ke_max": ke_max, "mu_lambda_max": bep_max,
+                                "passive": bep(chain, ke_max).holds,
+                                "guaranteed_ke_max": bep_guaranteed_ke_max(scenario)},
+    }

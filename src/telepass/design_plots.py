@@ -1,0 +1,80 @@
+"""Figures of `telepass design`: the paper's Fig. 1 from numbers, Re Z_in(jw), eta(w)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from telepass.analysis.criteria import llewellyn_eta, omega_grid
+from telepass.analysis.design import bep_limit
+from telepass.analysis.twoport import Chain, environment_impedance, hybrid, input_impedance
+from telepass.plots import _pyplot, _save
+from telepass.scenario import Scenario
+
+
+def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = None,
+                   n: int = 24):
+    """mu*lam bound against K_e_max (BEP), the AS line and the scenario's mu*lam (Fig. 1)."""
+    plt = _pyplot()
+    ke_max = report["bounded_environment"]["ke_max"]
+    ks = np.geomspace(ke_max / 50, ke_max * 50, n)
+    bounds = np.array([bep_limit(scenario, k) or np.nan for k in ks])
+    ml = report["mu_lambda"]
+    fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
+    guaranteed = report["bounded_environment"]["guaranteed_ke_max"]
+    edge = ks[-1] if guaranteed is None else min(max(guaranteed, ks[0]), ks[-1])
+    ax.axvspan(ks[0], edge, color="C2", alpha=0.12,
+               label="FD design guarantees passivity (BEP)")
+    if edge < ks[-1]:
+        ax.axvspan(edge, ks[-1], color="C3", alpha=0.12, label="TDPC must act")
+        ax.axvline(edge, color="C3", lw=1, ls=":")
+        ax.annotate(f"{edge:.4g} N/m", (edge, ml), textcoords="offset points", xytext=(4, 6),
+                    fontsize=8, color="C3")
+    ax.plot(ks, bounds, color="C0", label="BEP bound on mu*lam, eq. (6)")
+    as_max = report["absolute_stability"]["mu_lambda_max"]
+    if as_max is not None:
+        ax.axhline(as_max, color="C1", ls="--", label=f"absolute stability, eq. (5): {as_max:.4f}")
+    ax.axhline(ml, color="k", lw=1, label=f"scenario mu*lam = {ml:.4g}")
+    ax.set_yscale("log")
+    ax.set_xscale("log")
+    ax.set_xlim(ks[0], ks[-1])
+    ax.set_xlabel("maximum environment stiffness $K_e^{max}$ [N/m]")
+    ax.set_ylabel("largest passive mu*lam [-]")
+    ax.set_title(f"{scenario.name}: mu*lam bound against environment stiffness (Fig. 1)")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.grid(alpha=0.3, which="both")
+    return _save(fig, path)
+
+
+def plot_re_zin(scenario: Scenario, ke_max: float, path: str | Path | None = None):
+    """Re Z_in(jw) with the slave on the stiffest wall K_e_max, and the zero line."""
+    plt = _pyplot()
+    chain = Chain.from_scenario(scenario)
+    w = omega_grid(chain, ke_max, n=2000)
+    z = input_impedance(hybrid(chain, w), environment_impedance(w, ke_max)).real
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    ax.semilogx(w, z, label=f"Re $Z_{{in}}$, $K_e$ = {ke_max:g} N/m")
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("angular frequency $\\omega$ [rad/s]")
+    ax.set_ylabel("Re $Z_{in}(j\\omega)$ [Ns/m]")
+    ax.set_title(f"{scenario.name}: input impedance seen by the human (BEP)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
+    return _save(fig, path)
+
+
+def plot_eta(scenario: Scenario, path: str | Path | None = None):
+    """Llewellyn's eta(w) with the absolute-stability threshold eta = 1."""
+    plt = _pyplot()
+    chain = Chain.from_scenario(scenario)
+    w = omega_grid(chain, n=2000)
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    ax.semilogx(w, llewellyn_eta(hybrid(chain, w)), label="$\\eta(\\omega)$")
+    ax.axhline(1.0, color="k", lw=0.8, ls="--", label="$\\eta$ = 1")
+    ax.set_xlabel("angular frequency $\\omega$ [rad/s]")
+    ax.set_ylabel("Llewellyn's $\\eta$ [-]")
+    ax.set_title(f"{scenario.name}: absolute stability (Llewellyn)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
+    return _save(fig, path)
