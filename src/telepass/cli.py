@@ -184,8 +184,8 @@ def _print_design(name: str, r: dict, out: Path | None) -> None:
         f"  two-port passive (Raisbeck):        {'yes' if r['two_port_passive'] else 'no'}",
         f"  absolutely stable (Llewellyn):      {'yes' if ab['stable'] else 'no'}"
         f"   largest mu*lam {as_max}",
-        f"  BEP, springs up to {be['ke_max']:g} N/m:  {'passive' if be['passive'] else 'not passive'}"
-        f"   largest mu*lam {bep_max}",
+        f"  BEP, springs up to {be['ke_max']:g} N/m:  "
+        f"{'passive' if be['passive'] else 'not passive'}   largest mu*lam {bep_max}",
         "  this mu*lam is guaranteed for walls up to "
         + ("every stiffness" if guaranteed is None else f"{guaranteed:.4g} N/m"),
     ]

@@ -123,6 +123,27 @@ def llewellyn(chain: Chain, refine: bool = True) -> Verdict:
     return Verdict(margin >= 0.0 and rhp_poles(chain).size == 0, margin, 10.0**x)
 
 
+def _polish(re_zin, best, k_bounds, w_bounds, rounds: int = 2):
+    """Alternate 1-D bounded minimisations in log K_e and log w from the best point: a flat
+    valley (the worst stiffness at w -> 0) is where a 2-D simplex stalls."""
+    value, w, k, B_e = best
+    lk, lw = np.log10(k), np.log10(w)
+    for _ in range(rounds):
+        rk = scipy.optimize.minimize_scalar(
+            lambda x, lw=lw: float(re_zin(x, np.array([lw]))[0]), method="bounded",
+            bounds=(max(lk - 1, k_bounds[0]), min(lk + 1, k_bounds[1])),
+            options={"xatol": 1e-9})
+        if rk.fun < value:
+            value, lk = float(rk.fun), float(rk.x)
+        rw = scipy.optimize.minimize_scalar(
+            lambda x, lk=lk: float(re_zin(lk, np.array([x]))[0]), method="bounded",
+            bounds=(max(lw - 1, w_bounds[0]), min(lw + 1, w_bounds[1])),
+            options={"xatol": 1e-9})
+        if rw.fun < value:
+            value, lw = float(rw.fun), float(rw.x)
+    return (value, float(10.0**lw), float(10.0**lk), B_e)
+
+
 def bep(chain: Chain, ke_max: float, be_range: tuple[float, float] = (0.0, 0.0),
         refine: bool = True) -> Verdict:
     """Bounded Environment Passivity: Z_in positive real for every wall 0 <= K_e <= ke_max
@@ -164,6 +185,8 @@ def bep(chain: Chain, ke_max: float, be_range: tuple[float, float] = (0.0, 0.0),
                             B_e)
             if cand[0] < best[0]:
                 best = cand
+        if refine and best[3] == B_e and best[2] > 0:
+            best = _polish(re_zin, best, log_k[[0, -1]], log_w[[0, -1]])
     stable = all(rhp_poles(chain, k, b).size == 0
                  for k in (0.0, best[2], ke_max) for b in sorted(set(be_range)))
     return Verdict(best[0] >= 0.0 and stable, best[0], best[1], best[2])

@@ -134,8 +134,8 @@ def terminated_poles(chain: Chain, K_e: float = 0.0, B_e: float = 0.0) -> np.nda
         A1[row, 0] = -g[4]
         A0[row, 1] = -g[1] + g[5] * K_e  # -G_qs - G_Fe K_e (F_e = -K_e q_s - B_e v_s)
         A1[row, 1] = -g[3] + g[5] * B_e
-    I, Z = np.eye(4), np.zeros((4, 4))
-    L = np.block([[Z, I], [-A0, -A1]])
-    M = np.block([[I, Z], [Z, A2]])
+    eye, zero = np.eye(4), np.zeros((4, 4))
+    L = np.block([[zero, eye], [-A0, -A1]])
+    M = np.block([[eye, zero], [zero, A2]])
     eig = scipy.linalg.eigvals(L, M)
     return eig[np.isfinite(eig)]
