@@ -47,34 +47,35 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
     return _save(fig, path)
 
 
-def plot_re_zin(scenario: Scenario, ke_max: float, path: str | Path | None = None):
-    """Re Z_in(jw) with the slave on the stiffest wall K_e_max, and the zero line."""
+def _frequency_plot(w, y, label: str, level: float, level_label: str | None, ylabel: str,
+                    title: str, path):
+    """One curve against log frequency with a reference level line."""
     plt = _pyplot()
-    chain = Chain.from_scenario(scenario)
-    w = omega_grid(chain, ke_max, n=2000)
-    z = input_impedance(hybrid(chain, w), environment_impedance(w, ke_max)).real
     fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
-    ax.semilogx(w, z, label=f"Re $Z_{{in}}$, $K_e$ = {ke_max:g} N/m")
-    ax.axhline(0.0, color="k", lw=0.8)
+    ax.semilogx(w, y, label=label)
+    ax.axhline(level, color="k", lw=0.8, ls="--" if level_label else "-", label=level_label)
     ax.set_xlabel("angular frequency $\\omega$ [rad/s]")
-    ax.set_ylabel("Re $Z_{in}(j\\omega)$ [Ns/m]")
-    ax.set_title(f"{scenario.name}: input impedance seen by the human (BEP)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, which="both")
     return _save(fig, path)
+
+
+def plot_re_zin(scenario: Scenario, ke_max: float, path: str | Path | None = None):
+    """Re Z_in(jw) with the slave on the stiffest wall K_e_max, and the zero line."""
+    chain = Chain.from_scenario(scenario)
+    w = omega_grid(chain, ke_max, n=2000)
+    z = input_impedance(hybrid(chain, w), environment_impedance(w, ke_max)).real
+    return _frequency_plot(w, z, f"Re $Z_{{in}}$, $K_e$ = {ke_max:g} N/m", 0.0, None,
+                           "Re $Z_{in}(j\\omega)$ [Ns/m]",
+                           f"{scenario.name}: input impedance seen by the human (BEP)", path)
 
 
 def plot_eta(scenario: Scenario, path: str | Path | None = None):
     """Llewellyn's eta(w) with the absolute-stability threshold eta = 1."""
-    plt = _pyplot()
     chain = Chain.from_scenario(scenario)
     w = omega_grid(chain, n=2000)
-    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
-    ax.semilogx(w, llewellyn_eta(hybrid(chain, w)), label="$\\eta(\\omega)$")
-    ax.axhline(1.0, color="k", lw=0.8, ls="--", label="$\\eta$ = 1")
-    ax.set_xlabel("angular frequency $\\omega$ [rad/s]")
-    ax.set_ylabel("Llewellyn's $\\eta$ [-]")
-    ax.set_title(f"{scenario.name}: absolute stability (Llewellyn)")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3, which="both")
-    return _save(fig, path)
+    return _frequency_plot(w, llewellyn_eta(hybrid(chain, w)), "$\\eta(\\omega)$", 1.0,
+                           "$\\eta$ = 1", "Llewellyn's $\\eta$ [-]",
+                           f"{scenario.name}: absolute stability (Llewellyn)", path)
