@@ -123,24 +123,52 @@ def llewellyn(chain: Chain, refine: bool = True) -> Verdict:
     return Verdict(margin >= 0.0 and rhp_poles(chain).size == 0, margin, 10.0**x)
 
 
-def _polish(re_zin, best, k_bounds, w_bounds, rounds: int = 2):
-    """Alternate 1-D bounded minimisations in log K_e and log w from the best point: a flat
-    valley (the worst stiffness at w -> 0) is where a 2-D simplex stalls."""
+def _row_minima(chain, log_k, log_w, grid, B_e, iterations: int = 45):
+    """Per stiffness row, the frequency minimum refined by a vectorised golden-section search
+    between the neighbours of the row's grid minimum (a narrow resonance between grid points
+    still pulls the nearest grid point down, so its basin is bracketed)."""
+    j = np.argmin(grid, axis=1)
+    a = log_w[np.maximum(j - 1, 0)]
+    b = log_w[np.minimum(j + 1, len(log_w) - 1)]
+    k = 10.0 ** log_k
+
+    def f(x):
+        w = 10.0 ** x
+        return input_impedance(hybrid(chain, w), environment_impedance(w, k, B_e)).real
+
+    r = (np.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - r * (b - a), a + r * (b - a)
+    fc, fd = f(c), f(d)
+    for _ in range(iterations):  # one new evaluation per row and iteration
+        left = fc < fd
+        b = np.where(left, d, b)
+        a = np.where(left, a, c)
+        new = np.where(left, b - r * (b - a), a + r * (b - a))
+        f_new = f(new)
+        c, d = np.where(left, new, d), np.where(left, c, new)
+        fc, fd = np.where(left, f_new, fd), np.where(left, fc, f_new)
+    x = np.where(fc < fd, c, d)
+    values = np.minimum(np.minimum(fc, fd), grid.min(axis=1))
+    x = np.where(grid.min(axis=1) <= np.minimum(fc, fd), log_w[j], x)
+    return values, x
+
+
+def _polish(re_zin, best, k_bounds, log_w_grid, rounds: int = 2):
+    """Alternate a robust frequency minimum (grid + refinement, at fixed K_e) with a bounded
+    1-D minimisation in log K_e (at fixed w) from the best point. A lightly damped resonance
+    is a narrow diagonal valley in (K_e, w) that a 2-D simplex alone can miss."""
     value, w, k, B_e = best
     lk, lw = np.log10(k), np.log10(w)
     for _ in range(rounds):
+        vw, xw = refined_minimum(lambda x, lk=lk: re_zin(lk, x), log_w_grid)
+        if vw < value:
+            value, lw = vw, xw
         rk = scipy.optimize.minimize_scalar(
             lambda x, lw=lw: float(re_zin(x, np.array([lw]))[0]), method="bounded",
             bounds=(max(lk - 1, k_bounds[0]), min(lk + 1, k_bounds[1])),
             options={"xatol": 1e-9})
         if rk.fun < value:
             value, lk = float(rk.fun), float(rk.x)
-        rw = scipy.optimize.minimize_scalar(
-            lambda x, lk=lk: float(re_zin(lk, np.array([x]))[0]), method="bounded",
-            bounds=(max(lw - 1, w_bounds[0]), min(lw + 1, w_bounds[1])),
-            options={"xatol": 1e-9})
-        if rw.fun < value:
-            value, lw = float(rw.fun), float(rw.x)
     return (value, float(10.0**lw), float(10.0**lk), B_e)
 
 
@@ -169,6 +197,12 @@ def bep(chain: Chain, ke_max: float, be_range: tuple[float, float] = (0.0, 0.0),
             best = (float(free[i0]), float(omegas[i0]), 0.0, B_e)
         Z_e = environment_impedance(omegas[None, :], 10.0 ** log_k[:, None], B_e)
         grid = input_impedance(h[None, ...], Z_e).real  # (n_K, n_omega)
+        if refine:
+            row_val, row_lw = _row_minima(chain, log_k, log_w, grid, B_e)
+            i = int(np.argmin(row_val))
+            if row_val[i] < best[0]:
+                best = (float(row_val[i]), float(10.0 ** row_lw[i]), float(10.0 ** log_k[i]),
+                        B_e)
         order = np.argsort(grid, axis=None)[: N_REFINE if refine else 1]
         for flat in order:
             i, j = np.unravel_index(flat, grid.shape)
@@ -186,7 +220,7 @@ def bep(chain: Chain, ke_max: float, be_range: tuple[float, float] = (0.0, 0.0),
             if cand[0] < best[0]:
                 best = cand
         if refine and best[3] == B_e and best[2] > 0:
-            best = _polish(re_zin, best, log_k[[0, -1]], log_w[[0, -1]])
+            best = _polish(re_zin, best, log_k[[0, -1]], log_w)
     stable = all(rhp_poles(chain, k, b).size == 0
                  for k in (0.0, best[2], ke_max) for b in sorted(set(be_range)))
     return Verdict(best[0] >= 0.0 and stable, best[0], best[1], best[2])
