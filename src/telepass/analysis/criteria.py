@@ -185,12 +185,12 @@ def bep(chain: Chain, ke_max: float, be_range: tuple[float, float] = (0.0, 0.0),
     log_w = np.log10(omegas)
     log_k = np.log10(np.geomspace(ke_max * 1e-9, ke_max, N_STIFFNESS))
     best = (np.inf, 0.0, 0.0, 0.0)
+    h = hybrid(chain, omegas)  # the open two-port does not depend on the wall
     for B_e in sorted(set(be_range)):
         def re_zin(lk, lw, B_e=B_e):
             h = hybrid(chain, 10.0 ** lw)
             return input_impedance(h, environment_impedance(10.0 ** lw, 10.0 ** lk, B_e)).real
 
-        h = hybrid(chain, omegas)
         free = input_impedance(h, environment_impedance(omegas, 0.0, B_e)).real
         i0 = int(np.argmin(free))
         if free[i0] < best[0]:
