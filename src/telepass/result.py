@@ -52,14 +52,13 @@ class Result:
     @classmethod
     def from_kernel(cls, scenario: Scenario, tdpc: TdpcOptions, out: np.ndarray,
                     n_valid: int) -> Result:
-        from telepass.metrics import run_metrics
+        from telepass.metrics import kernel_metrics
 
         n_total = out.shape[1]
         arrays = {name: out[i, :n_valid].copy() for i, name in enumerate(SIGNALS)}
         t = np.arange(n_valid) / scenario.sample_rate
-        result = cls(scenario=scenario, tdpc=tdpc, t=t, diverged=n_valid < n_total, **arrays)
-        result.metrics = run_metrics(result)
-        return result
+        return cls(scenario=scenario, tdpc=tdpc, t=t, diverged=n_valid < n_total,
+                   metrics=kernel_metrics(scenario, out, n_valid), **arrays)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """All time series by name, `t` first."""

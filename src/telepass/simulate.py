@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -12,7 +13,7 @@ from telepass.kernel import SIGNALS, VELOCITY_BACKWARD, VELOCITY_MEASURED, run_k
 from telepass.loading import load_scenario
 from telepass.models import setpoint
 from telepass.result import Result
-from telepass.scenario import PRESET_NAMES, Scenario
+from telepass.scenario import PRESET_NAMES, ConstantSetpoint, Scenario, SineSetpoint
 from telepass.tdpc import kernel_parameters, resolve
 
 # Largest (rate x RK4 step): keeps the plant integration accurate, far inside RK4's stability.
@@ -45,18 +46,28 @@ def plant_substeps(scenario: Scenario) -> int:
     return max(scenario.integrator.substeps, needed)
 
 
+@lru_cache(maxsize=16)
+def _setpoint_table(sp: SineSetpoint | ConstantSetpoint, sample_rate: float, n_samples: int,
+                    n_sub: int) -> np.ndarray:
+    """Set-point and rate at every half RK4 step, shared by the runs that agree on them.
+
+    Cached: the kernel only reads it, and a sweep would otherwise spend most of its Python
+    time recomputing the same sines.
+    """
+    stage_times = np.arange(n_samples * 2 * n_sub + 1) / (2 * n_sub * sample_rate)
+    return setpoint(sp, stage_times)
+
+
 def kernel_inputs(scenario: Scenario, options) -> tuple:
     """The flat arguments of `run_kernel` (all but the output array)."""
     m, s, h, env = scenario.master, scenario.slave, scenario.human, scenario.environment
     n_sub = plant_substeps(scenario)
-    n_half = scenario.n_samples * 2 * n_sub
-    stage_times = np.arange(n_half + 1) / (2 * n_sub * scenario.sample_rate)
     velocity = VELOCITY_MEASURED if scenario.sensors.velocity == "measured" else VELOCITY_BACKWARD
     return (
         np.array([m.mass, m.damping, s.mass, s.damping]),
         np.array([m.initial_position, s.initial_position]),
         np.array([h.stiffness, h.damping]),
-        setpoint(h.setpoint, stage_times),
+        _setpoint_table(h.setpoint, float(scenario.sample_rate), scenario.n_samples, n_sub),
         np.array([env.wall_position, env.damping]),
         np.array([seg.start for seg in env.segments]),
         np.array([seg.stiffness for seg in env.segments]),

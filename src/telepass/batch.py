@@ -1,0 +1,90 @@
+"""Many runs in one compiled call: the same kernel and metrics as `simulate`, without Python
+between runs and without keeping time series unless asked.
+
+Each run is computed by exactly the same compiled `run_kernel` and `summarise` as a single
+`simulate` call, on exactly the same inputs, so a run's numbers do not depend on which batch,
+thread, process or machine computed it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from telepass.kernel import SIGNALS, run_kernel
+from telepass.metrics import row_length, summarise
+from telepass.scenario import Scenario
+from telepass.simulate import kernel_inputs
+from telepass.tdpc import resolve
+
+N_SIGNALS = len(SIGNALS)
+
+
+@njit(cache=True, nogil=True)
+def run_batch(dev, q0, human, sp_tables, sp_index, wall, starts, stiffs, n_segs, G, tdpc,
+              rates, n_periods, n_sub, velocity, mu, rows, n_valid, series):
+    """Run r = 0 .. R-1 with the r-th row of every per-run array; metrics into `rows[r]`.
+
+    `sp_tables[sp_index[r]]` is run r's set-point table; segment arrays are padded to the
+    longest schedule (`n_segs[r]` entries are used). `series` is (R, signals, samples) to keep
+    the time series, or (0, 0, 0) not to.
+    """
+    keep = series.shape[0] > 0
+    for r in range(dev.shape[0]):
+        n = n_periods[r]
+        out = np.zeros((N_SIGNALS, n + 1))
+        seg_starts = starts[r, :n_segs[r]]
+        n_valid[r] = run_kernel(dev[r], q0[r], human[r], sp_tables[sp_index[r]], wall[r],
+                                seg_starts, stiffs[r, :n_segs[r]], G[r], tdpc[r], rates[r], n,
+                                n_sub[r], velocity[r], out)
+        summarise(out, n_valid[r], n + 1, rates[r], wall[r, 0], seg_starts, mu[r], rows[r])
+        if keep:
+            series[r, :, :n_valid[r]] = out[:, :n_valid[r]]
+            series[r, :, n_valid[r]:] = np.nan  # after a divergence: no data, not zeros
+
+
+@dataclass
+class BatchResult:
+    rows: np.ndarray            # (R, row_length): `telepass.metrics.summarise` rows
+    n_valid: np.ndarray         # (R,) samples computed before a divergence (or all)
+    series: np.ndarray | None   # (R, signals, samples) when kept
+
+
+def run_scenarios(runs: list[tuple[Scenario, str | None]],
+                  keep_timeseries: bool = False) -> BatchResult:
+    """Simulate each (scenario, preset) pair; presets as in `simulate(..., tdpc=preset)`."""
+    inputs = [kernel_inputs(sc, resolve(sc.tdpc, preset)) for sc, preset in runs]
+    R = len(inputs)
+    columns = list(zip(*inputs, strict=True)) if inputs else [[]] * 13
+    (dev, q0, human, sp, wall, starts, stiffs, G, tdpc, rates, n_periods, n_sub,
+     velocity) = columns
+    tables: dict[int, int] = {}
+    sp_index = np.array([tables.setdefault(id(t), len(tables)) for t in sp], dtype=np.int64)
+    unique = list({id(t): t for t in sp}.values())
+    longest = max((t.shape[1] for t in unique), default=1)
+    sp_tables = np.zeros((len(unique), 2, longest))
+    for i, t in enumerate(unique):
+        sp_tables[i, :, :t.shape[1]] = t
+    n_segs = np.array([len(s) for s in starts], dtype=np.int64)
+    width = int(n_segs.max(initial=1))
+    pad_starts = np.full((R, width), np.inf)
+    pad_stiffs = np.zeros((R, width))
+    for r in range(R):
+        pad_starts[r, :n_segs[r]] = starts[r]
+        pad_stiffs[r, :n_segs[r]] = stiffs[r]
+    n_periods_arr = np.array(n_periods, dtype=np.int64)
+    rows = np.zeros((R, row_length(width)))
+    n_valid = np.zeros(R, dtype=np.int64)
+    samples = int(n_periods_arr.max(initial=0)) + 1
+    series = np.zeros((R, N_SIGNALS, samples) if keep_timeseries else (0, 0, 0))
+    mu = np.array([sc.controller.position_scale for sc, _ in runs])
+    run_batch(np.array(dev).reshape(R, 4), np.array(q0).reshape(R, 2),
+              np.array(human).reshape(R, 2), sp_tables, sp_index,
+              np.array(wall).reshape(R, 2), pad_starts, pad_stiffs, n_segs,
+              np.array(G).reshape(R, 2, 6), np.array(tdpc).reshape(R, -1),
+              np.array(rates, dtype=np.float64), n_periods_arr,
+              np.array(n_sub, dtype=np.int64), np.array(velocity, dtype=np.int64), mu, rows,
+              n_valid, series)
+    return BatchResult(rows=rows, n_valid=n_valid, series=series if keep_timeseries else None)
