@@ -4,18 +4,30 @@ from __future__ import annotations
 
 import json
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich import box
 from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    ProgressColumn,
+    Task,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 from rich.table import Table
+from rich.text import Text
 
 from telepass.errors import ScenarioError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
-                  help="Passivity-based bilateral telemanipulation: simulate, reproduce, design.")
+                  help="Passivity-based bilateral telemanipulation: simulate, reproduce, design, sweep.")
 MAIN_JOB_PRESETS = ["none", "standard", "extended-full", "extended"]
 FORMATS = ("png", "svg", "pdf")
 
@@ -192,6 +204,92 @@ def _print_design(name: str, r: dict, out: Path | None) -> None:
     if out is not None:
         lines.append(f"figures written to {out}/")
     _console().print("\n".join(lines), highlight=False, markup=False)
+
+
+class _RunsPerSecond(ProgressColumn):
+    def render(self, task: Task) -> Text:
+        speed = task.finished_speed or task.speed
+        return Text(f"{speed:6.0f} runs/s" if speed else "     - runs/s")
+
+
+@contextmanager
+def _progress_bar(label: str):
+    """A rich progress bar on stderr; yields the (done, total) callback the library calls."""
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("runs"), _RunsPerSecond(), TimeElapsedColumn(), TextColumn("left"),
+               TimeRemainingColumn())
+    with Progress(*columns, console=Console(stderr=True), transient=False) as bar:
+        task = bar.add_task(label, total=None)
+        resumed: list[int] = []
+
+        def update(done: int, total: int) -> None:
+            if not resumed:  # the first call reports what an earlier, interrupted run did
+                resumed.append(done)
+                note = f" ({done} resumed)" if done else ""
+                bar.reset(task, total=total, completed=done, description=label + note)
+            else:
+                bar.update(task, completed=done)
+
+        yield update
+
+
+ExecutorOptions = (
+    Annotated[int | None, typer.Option(
+        "--workers", help="Local worker threads (default: one per core).")],
+    Annotated[str | None, typer.Option(
+        "--scheduler", help="Dask scheduler: tcp://host:port, or local:N to start N local "
+                            "worker processes.")],
+)
+
+
+@app.command()
+def sweep(
+    scenario: Annotated[str, typer.Argument(help="Built-in scenario name or TOML file.")] = "paper",
+    grid: Annotated[list[str] | None, typer.Option(
+        "--grid", help="KEY=SPEC with SPEC start:stop:count, start:stop:countlog or a,b,c "
+                       "(repeatable: Cartesian product).")] = None,
+    tdpc: Annotated[list[str] | None, typer.Option(
+        "--tdpc", help="TDPC preset axis (repeatable). Default: the scenario's preset.")] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="Output directory (sweep.nc, sweep.csv, finished chunks). "
+             "Default: telepass-out/sweep-<scenario name>.")] = None,
+    workers: ExecutorOptions[0] = None,
+    scheduler: ExecutorOptions[1] = None,
+    keep_timeseries: Annotated[bool, typer.Option(
+        "--keep-timeseries", help="Also keep every run's time series in sweep.nc.")] = False,
+    set_: SetOption = None,
+) -> None:
+    """Sweep scenario fields over a grid: metrics of every run in sweep.nc and sweep.csv.
+
+    An interrupted sweep, started again with the same command, runs only what is missing.
+    """
+    from telepass.executors import make_executor
+    from telepass.grid import parse_grid
+    from telepass.loading import load_scenario
+    from telepass.sweeps import sweep as run_sweep
+
+    directory = out
+    try:
+        if not grid:
+            raise ScenarioError("--grid", None, "give at least one KEY=SPEC")
+        axes = parse_grid(grid)
+        sc = load_scenario(scenario, set_ or [])
+        directory = out or Path("telepass-out") / f"sweep-{sc.name}"
+        executor = make_executor(workers, scheduler)
+        with _progress_bar(f"sweep {sc.name}") as progress:
+            ds = run_sweep(sc, axes, tdpc, executor=executor, out=directory,
+                           keep_timeseries=keep_timeseries, progress=progress)
+    except ScenarioError as exc:
+        raise _fail(str(exc), 2) from None
+    except OSError as exc:
+        raise _fail(f"{directory}: cannot write output: {exc.strerror or exc}", 1) from None
+    except KeyboardInterrupt:
+        raise _fail(f"interrupted; finished chunks are kept in {directory}/, run the same "
+                    "command again to finish", 130) from None
+    n = int(ds["diverged"].size)
+    diverged = int(ds["diverged"].sum())
+    _console().print(f"{n} runs ({executor!r}), {diverged} diverged; written to "
+                     f"{directory}/sweep.nc and sweep.csv", highlight=False)
 
 
 def main() -> None:

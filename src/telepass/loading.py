@@ -26,25 +26,26 @@ def builtin_names() -> list[str]:
 
 
 def load_scenario(
-    name_or_path: str | Path | Scenario, overrides: list[str] | dict[str, Any] | None = None
+    name_or_path: str | Path | Scenario, overrides: list[str] | dict[str, Any] | None = None,
+    override_source: str = "--set",
 ) -> Scenario:
     """A validated scenario from a built-in name or a TOML path, with overrides applied.
 
     `overrides` is a list of ``"key=value"`` strings (values parsed as TOML, bare words as
-    strings) or a dict ``{"controller.kp": 3000.0}``.
+    strings) or a dict ``{"controller.kp": 3000.0}``; errors in them name `override_source`.
     """
     if isinstance(name_or_path, Scenario):
-        source, data = "scenario", name_or_path.model_dump()
+        source, scenario = "scenario", name_or_path
     else:
         source, data = _read(name_or_path)
-    scenario = _validate(data, source, set())
+        scenario = _validate(data, source, set(), override_source)
     if not overrides:
         return scenario
     data = scenario.model_dump()
-    pairs = _parse_overrides(overrides)
+    pairs = _parse_overrides(overrides, override_source)
     for key, value in pairs.items():
-        _assign(data, key, value)
-    return _validate(data, source, set(pairs))
+        _assign(data, key, value, override_source)
+    return _validate(data, source, set(pairs), override_source)
 
 
 def _read(name_or_path: str | Path) -> tuple[str, dict[str, Any]]:
@@ -73,7 +74,8 @@ def _parse_toml(text: str, source: str) -> dict[str, Any]:
         raise ScenarioError(source, None, f"malformed TOML: {exc}") from None
 
 
-def _validate(data: dict[str, Any], source: str, overridden: set[str]) -> Scenario:
+def _validate(data: dict[str, Any], source: str, overridden: set[str],
+              override_source: str) -> Scenario:
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
@@ -81,7 +83,7 @@ def _validate(data: dict[str, Any], source: str, overridden: set[str]) -> Scenar
         errors = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
         key, problem = _describe(errors[0], data)
         related = any(key.startswith(k) or k.startswith(key) for k in overridden)
-        raise ScenarioError("--set" if related else source, key, problem) from None
+        raise ScenarioError(override_source if related else source, key, problem) from None
 
 
 def _describe(error: dict[str, Any], data: dict[str, Any]) -> tuple[str, str]:
@@ -147,7 +149,7 @@ def _did_you_mean(word: str, choices: list[str]) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
-def _parse_overrides(overrides: list[str] | dict[str, Any]) -> dict[str, Any]:
+def _parse_overrides(overrides: list[str] | dict[str, Any], source: str) -> dict[str, Any]:
     if isinstance(overrides, dict):
         return dict(overrides)
     pairs: dict[str, Any] = {}
@@ -155,8 +157,8 @@ def _parse_overrides(overrides: list[str] | dict[str, Any]) -> dict[str, Any]:
         key, sep, raw = item.partition("=")
         key = key.strip()
         if not sep or not key:
-            raise ScenarioError("--set", item, "expected KEY=VALUE")
-        pairs[key] = parse_value(raw.strip(), key)
+            raise ScenarioError(source, item, "expected KEY=VALUE")
+        pairs[key] = parse_value(raw.strip(), key, source)
     return pairs
 
 
@@ -170,7 +172,7 @@ def parse_value(raw: str, key: str, source: str = "--set") -> Any:
         raise ScenarioError(source, key, f"cannot parse value {raw!r}") from None
 
 
-def _assign(data: dict[str, Any], key: str, value: Any) -> None:
+def _assign(data: dict[str, Any], key: str, value: Any, source: str) -> None:
     """Set `data[a][b][0]...` for key 'a.b.0...'; every step must already exist."""
     node: Any = data
     parts = key.split(".")
@@ -179,10 +181,10 @@ def _assign(data: dict[str, Any], key: str, value: Any) -> None:
         last = depth == len(parts) - 1
         if isinstance(node, list):
             if not part.isdigit():
-                raise ScenarioError("--set", here, "expected a list index")
+                raise ScenarioError(source, here, "expected a list index")
             if int(part) >= len(node):
                 raise ScenarioError(
-                    "--set", here, f"index out of range (the list has {len(node)} items)"
+                    source, here, f"index out of range (the list has {len(node)} items)"
                 )
             if last:
                 node[int(part)] = value
@@ -190,10 +192,10 @@ def _assign(data: dict[str, Any], key: str, value: Any) -> None:
         elif isinstance(node, dict):
             if part not in node:
                 raise ScenarioError(
-                    "--set", here, "unknown key" + _did_you_mean(part, sorted(node))
+                    source, here, "unknown key" + _did_you_mean(part, sorted(node))
                 )
             if last:
                 node[part] = value
             node = node[part]
         else:
-            raise ScenarioError("--set", here, "is a value, not a table or list")
+            raise ScenarioError(source, here, "is a value, not a table or list")

@@ -1,0 +1,117 @@
+"""Where sweep chunks run: local threads (the default) or a Dask distributed cluster.
+
+A chunk is a pure function call (`telepass.sweeps.run_chunk`), so the executor only decides
+where it runs, never what it computes: results are identical bit for bit on every executor.
+The compiled batch releases the GIL, so local threads use all cores without copying data
+between processes.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor, as_completed
+from typing import Any
+
+from telepass.errors import ScenarioError
+
+
+class LocalExecutor:
+    """Chunks on `workers` threads of this process (default: one per core)."""
+
+    def __init__(self, workers: int | None = None):
+        if workers is not None and workers < 1:
+            raise ScenarioError("--workers", None, f"must be >= 1 (got {workers})")
+        self.workers = workers or os.cpu_count() or 1
+        self._pool: ThreadPoolExecutor | None = None
+
+    def __enter__(self) -> LocalExecutor:
+        self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="telepass-sweep")
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._pool is not None:
+            # On Ctrl-C: drop queued chunks; a running chunk ends on its own (it is short).
+            self._pool.shutdown(wait=exc[0] is None, cancel_futures=True)
+            self._pool = None
+
+    def map_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
+        assert self._pool is not None, "use the executor as a context manager"
+        futures: list[Future] = [self._pool.submit(fn, task) for task in tasks]
+        for future in as_completed(futures):
+            yield future.result()
+
+    def __repr__(self) -> str:
+        return f"local ({self.workers} threads)"
+
+
+class DaskExecutor:
+    """Chunks on a Dask distributed cluster: `tcp://host:port`, or `local:N` to start one here.
+
+    Workers of a remote cluster need the same telepass installed.
+    """
+
+    def __init__(self, address: str):
+        self.address = address
+        self._client: Any = None
+        self._cluster: Any = None
+        if address.startswith("local:"):
+            count = address.removeprefix("local:")
+            if not count.isdigit() or int(count) < 1:
+                raise ScenarioError("--scheduler", None, f"local:N needs a worker count >= 1 "
+                                    f"(got {address!r})")
+            self.workers = int(count)
+        elif "://" in address:
+            self.workers = 0  # known once connected
+        else:
+            raise ScenarioError("--scheduler", None, f"expected tcp://host:port or local:N "
+                                f"(got {address!r})")
+
+    def __enter__(self) -> DaskExecutor:
+        from distributed import Client, LocalCluster
+
+        try:
+            if self.address.startswith("local:"):
+                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                             processes=True, dashboard_address=None,
+                                             host="127.0.0.1")
+                self._client = Client(self._cluster)
+            else:
+                self._client = Client(self.address, timeout="10s")
+                self.workers = sum(self._client.nthreads().values())
+        except (OSError, TimeoutError) as exc:
+            self.__exit__(None, None, None)
+            raise ScenarioError("--scheduler", None,
+                                f"cannot reach {self.address}: {exc}") from None
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._client is not None:
+            self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+        self._client = self._cluster = None
+
+    def map_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
+        from distributed import as_completed as dask_as_completed
+
+        futures = [self._client.submit(fn, task, pure=False) for task in tasks]
+        try:
+            for future in dask_as_completed(futures):
+                yield future.result()
+        finally:
+            self._client.cancel(futures)
+
+    def __repr__(self) -> str:
+        return f"dask {self.address} ({self.workers} workers)"
+
+
+def make_executor(workers: int | None = None,
+                  scheduler: str | None = None) -> LocalExecutor | DaskExecutor:
+    """The executor the CLI options ask for."""
+    if scheduler is not None:
+        if workers is not None:
+            raise ScenarioError("--workers", None, "give --workers or --scheduler, not both "
+                                "(use --scheduler local:N for N Dask workers)")
+        return DaskExecutor(scheduler)
+    return LocalExecutor(workers)

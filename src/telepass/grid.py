@@ -1,0 +1,100 @@
+"""Sweep grids: `KEY=SPEC` parsing, axes checked against the scenario, points in C order.
+
+SPEC is `start:stop:count` (linear, both ends included), `start:stop:countlog` (log-spaced,
+both ends > 0) or a comma list of values (TOML values, bare words as strings).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import Any
+
+import numpy as np
+
+from telepass.errors import ScenarioError
+from telepass.loading import load_scenario, parse_value
+from telepass.scenario import PRESET_NAMES, Scenario
+
+SOURCE = "--grid"
+# One sweep point: the overrides that make its scenario, and its TDPC preset.
+Point = tuple[dict[str, Any], str]
+
+
+def parse_spec(key: str, spec: str) -> list[Any]:
+    """The values of one axis; a spec that does not parse is a ScenarioError."""
+    spec = spec.strip()
+    if not spec:
+        raise ScenarioError(SOURCE, key, "empty value list")
+    if ":" in spec:
+        return _range(key, spec)
+    return [parse_value(item.strip(), key, SOURCE) for item in spec.split(",")]
+
+
+def _range(key: str, spec: str) -> list[float] | list[int]:
+    parts = spec.split(":")
+    if len(parts) != 3:
+        raise ScenarioError(SOURCE, key, f"expected start:stop:count or start:stop:countlog, "
+                            f"got {spec!r}")
+    raw_start, raw_stop, raw_count = (p.strip() for p in parts)
+    log = raw_count.endswith("log")
+    raw_count = raw_count.removesuffix("log")
+    try:
+        start, stop = float(raw_start), float(raw_stop)
+    except ValueError:
+        raise ScenarioError(SOURCE, key, f"start and stop must be numbers, got {spec!r}") from None
+    if not (math.isfinite(start) and math.isfinite(stop)):
+        raise ScenarioError(SOURCE, key, f"start and stop must be finite, got {spec!r}")
+    if not raw_count.isdigit() or int(raw_count) < 1:
+        raise ScenarioError(SOURCE, key, f"count must be a whole number >= 1, got {spec!r}")
+    count = int(raw_count)
+    if count == 1 and start != stop:
+        raise ScenarioError(SOURCE, key, f"count 1 needs start == stop, got {spec!r}")
+    if log:
+        if start <= 0 or stop <= 0:
+            raise ScenarioError(SOURCE, key, f"a log range needs start and stop > 0, "
+                                f"got {spec!r}")
+        return np.geomspace(start, stop, count).tolist()
+    values = np.linspace(start, stop, count).tolist()
+    if raw_start.lstrip("+-").isdigit() and raw_stop.lstrip("+-").isdigit() and all(
+            v.is_integer() for v in values):
+        return [int(v) for v in values]  # integer fields (integrator.substeps) stay integers
+    return values
+
+
+def parse_grid(items: list[str]) -> dict[str, list[Any]]:
+    """`["KEY=SPEC", ...]` -> {key: values}, in the order given."""
+    grid: dict[str, list[Any]] = {}
+    for item in items:
+        key, sep, spec = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ScenarioError(SOURCE, item, "expected KEY=SPEC")
+        if key in grid:
+            raise ScenarioError(SOURCE, key, "given twice")
+        grid[key] = parse_spec(key, spec)
+    return grid
+
+
+def check_axes(base: Scenario, grid: dict[str, list[Any]], presets: list[str]) -> None:
+    """Every axis value must make a valid scenario on its own, and presets must exist."""
+    if "tdpc.preset" in grid:
+        raise ScenarioError(SOURCE, "tdpc.preset", "use --tdpc for the preset axis")
+    for key, values in grid.items():
+        if len(set(map(repr, values))) != len(values):
+            raise ScenarioError(SOURCE, key, "repeated value")
+        for value in values:
+            load_scenario(base, {key: value}, SOURCE)
+    for preset in presets:
+        if preset not in PRESET_NAMES:
+            raise ScenarioError("--tdpc", None, f"unknown preset {preset!r} (presets: "
+                                f"{', '.join(PRESET_NAMES)})")
+    if len(set(presets)) != len(presets):
+        raise ScenarioError("--tdpc", None, "repeated preset")
+
+
+def grid_points(grid: dict[str, list[Any]], presets: list[str]) -> list[Point]:
+    """The Cartesian product in C order (last axis, the preset, fastest)."""
+    keys = list(grid)
+    return [(dict(zip(keys, combo[:-1], strict=True)), combo[-1])
+            for combo in itertools.product(*grid.values(), presets)]
