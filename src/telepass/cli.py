@@ -27,7 +27,8 @@ from rich.text import Text
 from telepass.errors import ScenarioError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
-                  help="Passivity-based bilateral telemanipulation: simulate, reproduce, design, sweep.")
+                  help="Passivity-based bilateral telemanipulation: simulate, reproduce, "
+                       "design, sweep, complementarity.")
 MAIN_JOB_PRESETS = ["none", "standard", "extended-full", "extended"]
 FORMATS = ("png", "svg", "pdf")
 
