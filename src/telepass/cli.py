@@ -17,6 +17,7 @@ from rich.progress import (
     Progress,
     ProgressColumn,
     Task,
+    TaskID,
     TextColumn,
     TimeElapsedColumn,
     TimeRemainingColumn,
@@ -210,28 +211,34 @@ def _print_design(name: str, r: dict, out: Path | None) -> None:
 class _RunsPerSecond(ProgressColumn):
     def render(self, task: Task) -> Text:
         speed = task.finished_speed or task.speed
-        return Text(f"{speed:6.0f} runs/s" if speed else "     - runs/s")
+        return Text(f"{speed:.0f} runs/s" if speed else "- runs/s")
 
 
 @contextmanager
 def _progress_bar(label: str):
-    """A rich progress bar on stderr; yields the (done, total) callback the library calls."""
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-               TextColumn("runs"), _RunsPerSecond(), TimeElapsedColumn(), TextColumn("left"),
+    """A rich progress bar on stderr; yields the (done, total) callback the library calls.
+
+    The bar starts at the first call, so input errors found before any run print alone.
+    """
+    columns = (TextColumn("{task.description}"), BarColumn(bar_width=24), MofNCompleteColumn(),
+               TextColumn("runs"), _RunsPerSecond(), TimeElapsedColumn(), TextColumn("eta"),
                TimeRemainingColumn())
-    with Progress(*columns, console=Console(stderr=True), transient=False) as bar:
-        task = bar.add_task(label, total=None)
-        resumed: list[int] = []
+    bar = Progress(*columns, console=Console(stderr=True), transient=False)
+    task: list[TaskID] = []
 
-        def update(done: int, total: int) -> None:
-            if not resumed:  # the first call reports what an earlier, interrupted run did
-                resumed.append(done)
-                note = f" ({done} resumed)" if done else ""
-                bar.reset(task, total=total, completed=done, description=label + note)
-            else:
-                bar.update(task, completed=done)
+    def update(done: int, total: int) -> None:
+        if not task:  # the first call also reports what an earlier, interrupted run did
+            bar.start()
+            note = f" ({done} resumed)" if done else ""
+            task.append(bar.add_task(label + note, total=total, completed=done))
+        else:
+            bar.update(task[0], completed=done)
 
+    try:
         yield update
+    finally:
+        if task:
+            bar.stop()
 
 
 ExecutorOptions = (
@@ -291,6 +298,70 @@ def sweep(
     diverged = int(ds["diverged"].sum())
     _console().print(f"{n} runs ({executor!r}), {diverged} diverged; written to "
                      f"{directory}/sweep.nc and sweep.csv", highlight=False)
+
+
+@app.command()
+def complementarity(
+    scenario: Annotated[str, typer.Argument(help="Built-in scenario name or TOML file.")] = "paper",
+    ke: Annotated[str | None, typer.Option(
+        "--ke", help="Wall stiffnesses [N/m], a SPEC as in sweep --grid. "
+                     "Default: 100:10000:40log.")] = None,
+    mu_lambda: Annotated[str | None, typer.Option(
+        "--mu-lambda", help="mu*lam values of the map (lam varied, mu kept). "
+                            "Default: 0.05:5:40log.")] = None,
+    fraction: Annotated[float, typer.Option(
+        help="extended counts as active above this fraction of standard's damper energy.")
+    ] = 0.01,
+    out: Annotated[Path | None, typer.Option(
+        help="Output directory. Default: telepass-out/complementarity-<scenario name>.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print complementarity.json.")] = False,
+    workers: ExecutorOptions[0] = None,
+    scheduler: ExecutorOptions[1] = None,
+    set_: SetOption = None,
+    fmt: FormatOption = None,
+) -> None:
+    """Where the FD design guarantees and where the TDPC must act: JSON, 2 figures, summary."""
+    from telepass.complementarity import complementarity as run_map
+    from telepass.complementarity import summary_markdown
+    from telepass.complementarity_plots import plot_energy, plot_map
+    from telepass.executors import make_executor
+    from telepass.loading import load_scenario
+    from telepass.sweep_store import refuse_foreign, write_atomically
+
+    directory = out
+    names = ["summary.md", *(f"complementarity-{kind}.{ext}" for kind in ("energy", "map")
+                             for ext in FORMATS)]
+    try:
+        formats = _formats(fmt)
+        sc = load_scenario(scenario, set_ or [])
+        directory = out or Path("telepass-out") / f"complementarity-{sc.name}"
+        refuse_foreign(directory, names, "complementarity.json", "--out")
+        executor = make_executor(workers, scheduler)
+        with _progress_bar(f"complementarity {sc.name}") as progress:
+            report = run_map(sc, ke, mu_lambda, fraction, executor, progress)
+    except ScenarioError as exc:
+        raise _fail(str(exc), 2) from None
+    except KeyboardInterrupt:
+        raise _fail("interrupted", 130) from None
+    text = json.dumps(report, indent=2) + "\n"
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        write_atomically(directory / "complementarity.json",
+                         lambda p: p.write_text(text, encoding="utf-8"))
+        summary = summary_markdown(report)
+        write_atomically(directory / "summary.md",
+                         lambda p: p.write_text(summary, encoding="utf-8"))
+        for ext in formats:
+            for kind, plot in (("energy", plot_energy), ("map", plot_map)):
+                write_atomically(directory / f"complementarity-{kind}.{ext}",
+                                 lambda p, plot=plot: plot(report, p))
+    except OSError as exc:
+        raise _fail(f"{directory}: cannot write output: {exc.strerror or exc}", 1) from None
+    if as_json:
+        sys.stdout.write(text)
+        return
+    _console().print(summary, markup=False, highlight=False)
+    _console().print(f"written to {directory}/", highlight=False)
 
 
 def main() -> None:

@@ -21,20 +21,20 @@ SOURCE = "--grid"
 Point = tuple[dict[str, Any], str]
 
 
-def parse_spec(key: str, spec: str) -> list[Any]:
-    """The values of one axis; a spec that does not parse is a ScenarioError."""
+def parse_spec(key: str | None, spec: str, source: str = SOURCE) -> list[Any]:
+    """The values of one axis; a spec that does not parse is a ScenarioError naming `source`."""
     spec = spec.strip()
     if not spec:
-        raise ScenarioError(SOURCE, key, "empty value list")
+        raise ScenarioError(source, key, "empty value list")
     if ":" in spec:
-        return _range(key, spec)
-    return [parse_value(item.strip(), key, SOURCE) for item in spec.split(",")]
+        return _range(key, spec, source)
+    return [parse_value(item.strip(), key or source, source) for item in spec.split(",")]
 
 
-def _range(key: str, spec: str) -> list[float] | list[int]:
+def _range(key: str | None, spec: str, source: str) -> list[float] | list[int]:
     parts = spec.split(":")
     if len(parts) != 3:
-        raise ScenarioError(SOURCE, key, f"expected start:stop:count or start:stop:countlog, "
+        raise ScenarioError(source, key, f"expected start:stop:count or start:stop:countlog, "
                             f"got {spec!r}")
     raw_start, raw_stop, raw_count = (p.strip() for p in parts)
     log = raw_count.endswith("log")
@@ -42,17 +42,17 @@ def _range(key: str, spec: str) -> list[float] | list[int]:
     try:
         start, stop = float(raw_start), float(raw_stop)
     except ValueError:
-        raise ScenarioError(SOURCE, key, f"start and stop must be numbers, got {spec!r}") from None
+        raise ScenarioError(source, key, f"start and stop must be numbers, got {spec!r}") from None
     if not (math.isfinite(start) and math.isfinite(stop)):
-        raise ScenarioError(SOURCE, key, f"start and stop must be finite, got {spec!r}")
+        raise ScenarioError(source, key, f"start and stop must be finite, got {spec!r}")
     if not raw_count.isdigit() or int(raw_count) < 1:
-        raise ScenarioError(SOURCE, key, f"count must be a whole number >= 1, got {spec!r}")
+        raise ScenarioError(source, key, f"count must be a whole number >= 1, got {spec!r}")
     count = int(raw_count)
     if count == 1 and start != stop:
-        raise ScenarioError(SOURCE, key, f"count 1 needs start == stop, got {spec!r}")
+        raise ScenarioError(source, key, f"count 1 needs start == stop, got {spec!r}")
     if log:
         if start <= 0 or stop <= 0:
-            raise ScenarioError(SOURCE, key, f"a log range needs start and stop > 0, "
+            raise ScenarioError(source, key, f"a log range needs start and stop > 0, "
                                 f"got {spec!r}")
         return np.geomspace(start, stop, count).tolist()
     values = np.linspace(start, stop, count).tolist()

@@ -23,6 +23,8 @@ from telepass.errors import ScenarioError
 MANIFEST = "sweep.json"
 CHUNKS = "chunks"
 FORMAT = "telepass-sweep/1"
+_UMASK = os.umask(0)
+os.umask(_UMASK)
 
 
 def write_atomically(path: Path, write: Callable[[Path], object]) -> None:
@@ -30,11 +32,14 @@ def write_atomically(path: Path, write: Callable[[Path], object]) -> None:
 
     A failed write (full disk, read-only directory) raises OSError and leaves no partial file.
     """
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    # The real suffix last, so writers that go by it (matplotlib) see the right format.
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{path.suffix}",
+                                    dir=path.parent)
     os.close(fd)
     tmp = Path(tmp_name)
     try:
         write(tmp)
+        os.chmod(tmp, 0o666 & ~_UMASK)  # as a plain open() would have made it
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
@@ -81,7 +86,7 @@ class SweepStore:
             text = json.dumps(self.manifest, indent=1) + "\n"
             write_atomically(path, lambda p: p.write_text(text, encoding="utf-8"))
         (d / CHUNKS).mkdir(exist_ok=True)
-        for stale in (d / CHUNKS).glob(".*.npz.*.tmp"):  # ours, from a killed write
+        for stale in (d / CHUNKS).glob(".*.tmp.npz"):  # ours, from a killed write
             stale.unlink(missing_ok=True)
 
     def _chunk_path(self, index: int) -> Path:

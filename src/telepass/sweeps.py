@@ -97,11 +97,13 @@ def run_points(base: Scenario, points: list[Point], executor=None, out: Path | N
             if found is not None and ("series" in found) == keep_timeseries:
                 results[task.index] = found
     done = sum(len(tasks[i].points) for i in results)
-    if progress:
-        progress(done, len(points))
     todo = [task for task in tasks if task.index not in results]
+    if not todo and progress:
+        progress(done, len(points))
     if todo:
         with executor or LocalExecutor() as ex:
+            if progress:  # once connected: a scheduler that cannot be reached fails first
+                progress(done, len(points))
             for index, arrays in ex.map_unordered(run_chunk, todo):
                 if store is not None:
                     store.save(index, arrays)
