@@ -5,7 +5,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: run test lint bench clean
+.PHONY: run test lint bench clean clean-cache
 
 $(BIN)/python:
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
@@ -34,5 +34,9 @@ lint: $(VENV)/.installed-test
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_simulate.py
 
-clean:
+clean: clean-cache
 	rm -rf $(VENV) telepass-out
+
+# numba's cache checks only the cached function's own file, not what it calls.
+clean-cache:
+	find src -name '*.nbi' -delete -o -name '*.nbc' -delete

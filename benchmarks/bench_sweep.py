@@ -1,10 +1,11 @@
-"""Runs/s and peak memory of a 10,000-run sweep of the paper scenario (15 s simulated each).
+"""Runs/s and peak memory of a 10,000-run sweep of the paper scenario (15 s simulated each),
+and the wall time of the default complementarity map.
 
-Run: .venv/bin/python benchmarks/bench_sweep.py [--runs-per-axis N] [--repeat R] [--scheduler S]
-The grid is N wall stiffnesses x N/4... : 100 stiffnesses of segment 1 x 25 slave dampings x the
-4 main presets = 10,000 runs by default. Prints the median over `--repeat` sweeps after a
-small warm-up sweep (which loads the compiled kernel), and the process's peak RSS (for Dask,
-the workers' peak too).
+Run: .venv/bin/python benchmarks/bench_sweep.py [--repeat R] [--workers N | --scheduler S]
+The grid is 100 stiffnesses of segment 1 (500 ... 20000 N/m) x 25 controller dampings x the 4
+main presets = 10,000 runs. Prints medians over `--repeat` after a small warm-up sweep (which
+loads the compiled kernel) and this process's peak RSS (with Dask, workers are separate
+processes: their memory is not included).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import tempfile
 import time
 
 import telepass
+from telepass.complementarity import complementarity
 from telepass.executors import make_executor
 
 PRESETS = ["none", "standard", "extended-full", "extended"]
@@ -49,6 +51,14 @@ def main() -> None:
     print(f"{n} runs of {sc.duration:g} s ({executor!r}), median of {args.repeat}: "
           f"{wall:.1f} s wall, {n / wall:.0f} runs/s; diverged: {int(ds['diverged'].sum())}")
     print(f"peak memory (this process): {peak_rss_mib():.0f} MiB")
+    times = []
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        report = complementarity(sc, executor=make_executor(args.workers, args.scheduler))
+        times.append(time.perf_counter() - t0)
+    runs = len(report["per_ke"]) * 3 + len(report["map"]["ke"]) * len(report["map"]["mu_lambda"])
+    print(f"default complementarity map ({runs} runs + FD bounds), median of {args.repeat}: "
+          f"{statistics.median(times):.1f} s wall")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,54 @@
+"""The complementarity map of the paper scenario against the paper's claims (Sections IV, VI, VII).
+
+Expected numbers: the guaranteed stiffness 505.67 N/m is the BEP root for mu*lam = 0.375
+(tests/evals/test_design.py); the paper's Fig. 4 (no TDPC) is stable on 450 N/m and bounces on
+2000 N/m.
+"""
+
+import pytest
+
+from telepass.complementarity import complementarity, summary_markdown
+
+
+@pytest.fixture(scope="module")
+def report():
+    return complementarity("paper")  # the default map: 40 stiffnesses, 40 x 40 map
+
+
+def _nearest(report, ke):
+    return min(report["per_ke"], key=lambda e: abs(e["ke"] - ke))
+
+
+def test_the_fd_bound_is_sufficient_on_the_whole_map(report):
+    assert report["map"]["violations"] == []
+    assert report["onset_beyond_guarantee"]
+    assert report["instability_onset_ke"] >= report["fd_guaranteed_ke_max"]
+
+
+def test_guarantee_and_paper_walls(report):
+    assert report["fd_guaranteed_ke_max"] == pytest.approx(505.67, rel=1e-4)
+    assert _nearest(report, 450.0)["none_stable"]
+    assert not _nearest(report, 2000.0)["none_stable"]
+
+
+def test_extended_stays_nearly_quiet_inside_the_guarantee(report):
+    # The claim of Section VI: the extended TDPC should hardly act where the design holds.
+    assert report["extended_activation_ke"] > report["fd_guaranteed_ke_max"]
+    for e in report["per_ke"]:
+        assert e["presets"]["extended"]["damper_energy"] < e["presets"]["standard"]["damper_energy"]
+
+
+def test_no_tdpc_stability_gets_worse_with_stiffness_and_mu_lambda(report):
+    stable = report["map"]["none_stable"]
+    for row in stable:  # along K_e: once unstable, stays unstable
+        first_bad = row.index(False) if False in row else len(row)
+        assert all(not s for s in row[first_bad:])
+    for upper, lower in zip(stable[1:], stable[:-1], strict=True):  # along mu*lam
+        assert all(lo or not up for up, lo in zip(upper, lower, strict=True))
+
+
+def test_summary_reports_the_measured_numbers(report):
+    text = summary_markdown(report)
+    assert f"{report['fd_guaranteed_ke_max']:.4g} N/m" in text
+    assert f"{report['instability_onset_ke']:.4g} N/m" in text
+    assert "bug to find" not in text

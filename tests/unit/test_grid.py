@@ -1,0 +1,86 @@
+"""Grid specs: linear, log and list axes; every bad spec is a one-line ScenarioError."""
+
+import pytest
+
+import telepass
+from telepass.grid import check_axes, grid_points, parse_grid, parse_spec
+
+
+def test_linear_range_includes_both_ends():
+    assert parse_spec("controller.kv", "40:80:5") == [40, 50, 60, 70, 80]
+
+
+def test_integer_ends_of_an_integer_range_stay_integers():
+    values = parse_spec("integrator.substeps", "2:8:4")
+    assert values == [2, 4, 6, 8] and all(isinstance(v, int) for v in values)
+
+
+def test_float_range_is_float():
+    assert parse_spec("tdpc.alpha", "0.5:1.5:3") == [0.5, 1.0, 1.5]
+
+
+def test_log_range_is_geometric():
+    # 100 * 10^(k/2): 100, 316.23, 1000, 3162.3, 10000
+    values = parse_spec("k", "100:10000:5log")
+    assert values == pytest.approx([100, 316.227766, 1000, 3162.27766, 10000])
+
+
+def test_comma_list_parses_toml_values_and_bare_words():
+    assert parse_spec("k", "1, 2.5,3e3") == [1, 2.5, 3000.0]
+    assert parse_spec("sensors.velocity", "measured,backward-difference") == [
+        "measured", "backward-difference"]
+
+
+def test_points_are_the_cartesian_product_in_c_order():
+    points = grid_points({"a": [1, 2], "b": [10, 20, 30]}, ["none", "extended"])
+    assert len(points) == 12
+    assert points[0] == ({"a": 1, "b": 10}, "none")
+    assert points[1] == ({"a": 1, "b": 10}, "extended")
+    assert points[2] == ({"a": 1, "b": 20}, "none")
+    assert points[-1] == ({"a": 2, "b": 30}, "extended")
+
+
+@pytest.mark.parametrize(("spec", "message"), [
+    ("", "empty value list"),
+    ("1:2", "expected start:stop:count"),
+    ("1:2:3:4", "expected start:stop:count"),
+    ("a:2:3", "start and stop must be numbers"),
+    ("1:inf:3", "must be finite"),
+    ("1:2:x", "count must be a whole number"),
+    ("1:2:0", "count must be a whole number"),
+    ("1:2:1", "count 1 needs start == stop"),
+    ("0:10:3log", "a log range needs start and stop > 0"),
+    ("1,[2", "cannot parse value"),
+])
+def test_bad_specs(spec, message):
+    with pytest.raises(telepass.ScenarioError) as err:
+        parse_spec("controller.kp", spec)
+    assert str(err.value).startswith("--grid: controller.kp: ")
+    assert message in str(err.value)
+
+
+@pytest.mark.parametrize(("items", "message"), [
+    (["controller.kp"], "expected KEY=SPEC"),
+    (["=1,2"], "expected KEY=SPEC"),
+    (["controller.kp=1,2", "controller.kp=3"], "given twice"),
+])
+def test_bad_grid_items(items, message):
+    with pytest.raises(telepass.ScenarioError, match=message):
+        parse_grid(items)
+
+
+@pytest.mark.parametrize(("grid", "presets", "message"), [
+    ({"controller.kpp": [1.0]}, ["none"],
+     "--grid: controller.kpp: unknown key (did you mean 'kp'?)"),
+    ({"controller.kp": [-1.0]}, ["none"], "--grid: controller.kp: Input should be greater"),
+    ({"environment.segments.5.stiffness": [1.0]}, ["none"], "index out of range"),
+    ({"controller.kp": [1.0, 1.0]}, ["none"], "repeated value"),
+    ({"tdpc.preset": ["none"]}, ["none"], "use --tdpc"),
+    ({"controller.kp": [1.0]}, ["extendd"], "--tdpc: unknown preset 'extendd'"),
+    ({"controller.kp": [1.0]}, ["none", "none"], "repeated preset"),
+])
+def test_axes_are_checked_against_the_scenario(grid, presets, message):
+    base = telepass.load_scenario("paper")
+    with pytest.raises(telepass.ScenarioError) as err:
+        check_axes(base, grid, presets)
+    assert message in str(err.value)
