@@ -24,12 +24,13 @@ N_SIGNALS = len(SIGNALS)
 
 @njit(cache=True, nogil=True)
 def run_batch(dev, q0, human, sp_tables, sp_index, wall, starts, stiffs, n_segs, G, tdpc,
-              rates, n_periods, n_sub, velocity, mu, rows, n_valid, series):
+              hardware, noise, rates, n_periods, n_sub, velocity, mu, rows, n_valid, series):
     """Run r = 0 .. R-1 with the r-th row of every per-run array; metrics into `rows[r]`.
 
     `sp_tables[sp_index[r]]` is run r's set-point table; segment arrays are padded to the
-    longest schedule (`n_segs[r]` entries are used). `series` is (R, signals, samples) to keep
-    the time series, or (0, 0, 0) not to.
+    longest schedule (`n_segs[r]` entries are used); `noise[r]` is (2, 0) when no run of the
+    batch is noisy, else padded with zeros. `series` is (R, signals, samples) to keep the time
+    series, or (0, 0, 0) not to.
     """
     keep = series.shape[0] > 0
     for r in range(dev.shape[0]):
@@ -37,8 +38,8 @@ def run_batch(dev, q0, human, sp_tables, sp_index, wall, starts, stiffs, n_segs,
         out = np.zeros((N_SIGNALS, n + 1))
         seg_starts = starts[r, :n_segs[r]]
         n_valid[r] = run_kernel(dev[r], q0[r], human[r], sp_tables[sp_index[r]], wall[r],
-                                seg_starts, stiffs[r, :n_segs[r]], G[r], tdpc[r], rates[r], n,
-                                n_sub[r], velocity[r], out)
+                                seg_starts, stiffs[r, :n_segs[r]], G[r], tdpc[r], hardware[r],
+                                noise[r], rates[r], n, n_sub[r], velocity[r], out)
         summarise(out, n_valid[r], n + 1, rates[r], wall[r, 0], seg_starts, mu[r], rows[r])
         if keep:
             series[r, :, :n_valid[r]] = out[:, :n_valid[r]]
@@ -57,8 +58,8 @@ def run_scenarios(runs: list[tuple[Scenario, str | None]],
     """Simulate each (scenario, preset) pair; presets as in `simulate(..., tdpc=preset)`."""
     inputs = [kernel_inputs(sc, resolve(sc.tdpc, preset)) for sc, preset in runs]
     R = len(inputs)
-    columns = list(zip(*inputs, strict=True)) if inputs else [[]] * 13
-    (dev, q0, human, sp, wall, starts, stiffs, G, tdpc, rates, n_periods, n_sub,
+    columns = list(zip(*inputs, strict=True)) if inputs else [[]] * 15
+    (dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, noise, rates, n_periods, n_sub,
      velocity) = columns
     tables: dict[int, int] = {}
     sp_index = np.array([tables.setdefault(id(t), len(tables)) for t in sp], dtype=np.int64)
@@ -75,6 +76,10 @@ def run_scenarios(runs: list[tuple[Scenario, str | None]],
         pad_starts[r, :n_segs[r]] = starts[r]
         pad_stiffs[r, :n_segs[r]] = stiffs[r]
     n_periods_arr = np.array(n_periods, dtype=np.int64)
+    noise_length = max((nz.shape[1] for nz in noise), default=0)
+    noise_arr = np.zeros((R, 2, noise_length))
+    for r, nz in enumerate(noise):
+        noise_arr[r, :, :nz.shape[1]] = nz
     rows = np.zeros((R, row_length(width)))
     n_valid = np.zeros(R, dtype=np.int64)
     samples = int(n_periods_arr.max(initial=0)) + 1
@@ -84,7 +89,8 @@ def run_scenarios(runs: list[tuple[Scenario, str | None]],
               np.array(human).reshape(R, 2), sp_tables, sp_index,
               np.array(wall).reshape(R, 2), pad_starts, pad_stiffs, n_segs,
               np.array(G).reshape(R, 2, 6), np.array(tdpc).reshape(R, -1),
-              np.array(rates, dtype=np.float64), n_periods_arr,
+              np.array(hardware).reshape(R, 3), noise_arr, np.array(rates, dtype=np.float64),
+              n_periods_arr,
               np.array(n_sub, dtype=np.int64), np.array(velocity, dtype=np.int64), mu, rows,
               n_valid, series)
     return BatchResult(rows=rows, n_valid=n_valid, series=series if keep_timeseries else None)

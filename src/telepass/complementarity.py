@@ -20,7 +20,7 @@ import numpy as np
 
 from telepass.analysis.design import absolute_stability_limit, bep_guaranteed_ke_max, bep_limit
 from telepass.errors import ScenarioError
-from telepass.grid import Point, parse_spec
+from telepass.grid import Point, check_points, parse_spec
 from telepass.loading import load_scenario
 from telepass.scenario import Scenario
 from telepass.sweeps import metric_columns, run_points
@@ -89,8 +89,7 @@ def complementarity(scenario: Scenario | str, ke: list[float] | str | None = Non
     line: list[Point] = [(_stiffness_overrides(base, k), p) for k in kes for p in PRESETS]
     grid: list[Point] = [({**_stiffness_overrides(base, k), "controller.force_scale": ml / mu},
                           "none") for ml in mls for k in kes]
-    for overrides, _ in line[::len(PRESETS)] + grid[::len(kes)]:
-        load_scenario(base, overrides, "--ke/--mu-lambda")  # a clear error before any run
+    check_points(base, line[::len(PRESETS)] + grid, "--ke/--mu-lambda")
     table = _Table(base, run_points(base, line + grid, executor, progress=progress)["values"])
 
     per_ke = []

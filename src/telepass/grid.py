@@ -98,3 +98,11 @@ def grid_points(grid: dict[str, list[Any]], presets: list[str]) -> list[Point]:
     keys = list(grid)
     return [(dict(zip(keys, combo[:-1], strict=True)), combo[-1])
             for combo in itertools.product(*grid.values(), presets)]
+
+
+def check_points(base: Scenario, points: list[Point], source: str = SOURCE) -> None:
+    """Every point makes a valid scenario that can be integrated: errors before any run."""
+    from telepass.simulate import plant_substeps
+
+    for overrides, _ in points:
+        plant_substeps(load_scenario(base, overrides, source))

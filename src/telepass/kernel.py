@@ -2,10 +2,13 @@
 
 Data in, arrays out: the build step (`telepass.simulate`) turns a scenario into the flat numbers
 below; nothing here touches a Python object. Sample k is at t_k = k / sample_rate (an integer
-clock). At sample k: positions, true velocities, F_h and F_e are sampled; velocities for the
-controller are backward differences (or the true ones); the balance takes the period
-[t_{k-1}, t_k) into account (eq. 7, forces held from k-1); new commands and the damper force
-are computed and held over [t_k, t_{k+1}).
+clock). At sample k: positions (through the encoders: quantised if a resolution is set), true
+velocities, F_h and F_e (through the force sensors: with bias and noise if set) are sampled;
+velocities for the controller are backward differences of the measured positions (or the true
+velocities); the balance takes the period [t_{k-1}, t_k) into account (eq. 7, with the forces
+applied from k-1); new commands and the damper forces are computed, saturated at the actuator
+limit if one is set, and held over [t_k, t_{k+1}). The output rows are the physical (true)
+positions and forces; F_m and F_s are the controller's commands before saturation.
 """
 
 from __future__ import annotations
@@ -26,9 +29,10 @@ from telepass.tdpc import (
 )
 
 # Rows of the output array, one value per sample.
-SIGNALS = ("q_m", "q_s", "v_m", "v_s", "F_h", "F_m", "F_s", "F_e", "F_pas", "H",
+SIGNALS = ("q_m", "q_s", "v_m", "v_s", "F_h", "F_m", "F_s", "F_e", "F_pas", "F_pas_s", "H",
            "W_m", "W_s", "W_h", "W_e")
-(Q_M, Q_S, V_M, V_S, F_H, F_M, F_S, F_E, F_PAS, H_ROW, W_M, W_S, W_H, W_E) = range(len(SIGNALS))
+(Q_M, Q_S, V_M, V_S, F_H, F_M, F_S, F_E, F_PAS, F_PAS_S, H_ROW, W_M, W_S, W_H,
+ W_E) = range(len(SIGNALS))
 N_STATE = 8  # q_m, v_m, q_s, v_s, and the work of actuator m, actuator s, human, environment
 VELOCITY_BACKWARD, VELOCITY_MEASURED = 0, 1
 DIVERGENCE_LIMIT = 10.0  # m or m/s: a state beyond this is reported as diverged
@@ -91,15 +95,28 @@ def _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp, Fm, Fs):
     x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7] = q_m, v_m, q_s, v_s, W_m, W_s, W_h, W_e
 
 
+@njit(cache=True, inline="always")
+def _quantise(q, resolution):
+    """An encoder reading: q rounded to the nearest multiple of `resolution` (0: exact)."""
+    return resolution * np.round(q / resolution) if resolution > 0.0 else q
+
+
+@njit(cache=True, inline="always")
+def _saturate(F, max_force):
+    return max(-max_force, min(max_force, F))
+
+
 @njit(cache=True)
-def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, sample_rate, n_periods, n_sub,
-               velocity_mode, out):
+def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, noise, sample_rate,
+               n_periods, n_sub, velocity_mode, out):
     """Simulate samples k = 0 .. n_periods into `out` (len(SIGNALS) x n_periods+1).
 
     dev = (M_m, B_m, M_s, B_s); q0 = (q_m, q_s) at rest; human = (K_h, B_h); sp = set-point
     and rate (2 x n_periods*2*n_sub+1) at t = i T / (2 n_sub); wall = (q_w, B_e);
-    starts/stiffs = stiffness schedule;
-    G = 2x6 controller gains; tdpc = `telepass.tdpc.kernel_parameters`.
+    starts/stiffs = stiffness schedule; G = 2x6 controller gains;
+    tdpc = `telepass.tdpc.kernel_parameters`; hardware = (encoder resolution, force-sensor
+    bias, actuator force limit); noise = force-sensor noise on (F_h, F_e) per sample, shape
+    (2, n_periods+1), or (2, 0) for none.
     Returns the number of valid samples (less than n_periods+1 when the run diverged).
     """
     T = 1.0 / sample_rate
@@ -110,13 +127,16 @@ def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, sample_rate, n
     dynamics = tdpc[1] != 0.0
     diss_m = int(tdpc[2])
     diss_s = int(tdpc[3])
-    scale, alpha, d_max = tdpc[4], tdpc[5], tdpc[6]
+    scale, alpha, d_max_m, d_max_s = tdpc[4], tdpc[5], tdpc[6], tdpc[7]
+    slave_damper = tdpc[8] != 0.0
+    resolution, bias, max_force = hardware[0], hardware[1], hardware[2]
+    noisy = noise.shape[1] > 0
     M_m, B_m, M_s, B_s = dev[0], dev[1], dev[2], dev[3]
 
     H = 0.0
-    q_m_prev, q_s_prev = x[0], x[2]
+    q_m_prev, q_s_prev = _quantise(x[0], resolution), _quantise(x[2], resolution)
     vm_prev, vs_prev = 0.0, 0.0  # velocity estimates at k-1 (at rest before the run)
-    Fm_held, Fs_held = 0.0, 0.0  # actuator forces held over the previous period
+    Fm_held, Fs_held = 0.0, 0.0  # actuator forces applied over the previous period
     for k in range(n_periods + 1):
         t = k / sample_rate
         q_m, v_m, q_s, v_s = x[0], x[1], x[2], x[3]
@@ -127,16 +147,22 @@ def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, sample_rate, n
         i_sp = k * 2 * n_sub
         F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, human, wall, starts, stiffs,
                                 sp[0, i_sp], sp[1, i_sp])
+        # What the controller measures: encoder readings and force-sensor readings.
+        qm_meas, qs_meas = _quantise(q_m, resolution), _quantise(q_s, resolution)
+        Fh_meas, Fe_meas = F_h + bias, F_e + bias
+        if noisy:
+            Fh_meas += noise[0, k]
+            Fe_meas += noise[1, k]
         if velocity_mode == VELOCITY_MEASURED or k == 0:
             vm_est = v_m if velocity_mode == VELOCITY_MEASURED else 0.0
             vs_est = v_s if velocity_mode == VELOCITY_MEASURED else 0.0
         else:
-            vm_est = (q_m - q_m_prev) * sample_rate
-            vs_est = (q_s - q_s_prev) * sample_rate
+            vm_est = (qm_meas - q_m_prev) * sample_rate
+            vs_est = (qs_meas - q_s_prev) * sample_rate
 
         if enabled and k > 0:
-            dq_m = q_m - q_m_prev
-            dq_s = q_s - q_s_prev
+            dq_m = qm_meas - q_m_prev
+            dq_s = qs_meas - q_s_prev
             H = balance_update(
                 H,
                 actuator_energy(Fm_held, dq_m),
@@ -147,8 +173,10 @@ def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, sample_rate, n
                 viscous_dissipation(B_s, dq_s, T),
                 dynamics, diss_m, diss_s, scale,
             )
-        F_m, F_s = controller_forces(G, q_m, q_s, vm_est, vs_est, F_h, F_e)
-        F_pas = -modulated_damping(H, alpha, d_max) * vm_est if enabled else 0.0
+        F_m, F_s = controller_forces(G, qm_meas, qs_meas, vm_est, vs_est, Fh_meas, Fe_meas)
+        F_pas = -modulated_damping(H, alpha, d_max_m) * vm_est if enabled else 0.0
+        F_pas_s = (-modulated_damping(H, alpha, d_max_s) * vs_est
+                   if enabled and slave_damper else 0.0)
 
         out[Q_M, k] = q_m
         out[Q_S, k] = q_s
@@ -159,15 +187,18 @@ def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, sample_rate, n
         out[F_S, k] = F_s
         out[F_E, k] = F_e
         out[F_PAS, k] = F_pas
+        out[F_PAS_S, k] = F_pas_s
         out[H_ROW, k] = H
         out[W_M, k] = x[4]
         out[W_S, k] = x[5]
         out[W_H, k] = x[6]
         out[W_E, k] = x[7]
 
-        q_m_prev, q_s_prev = q_m, q_s
+        q_m_prev, q_s_prev = qm_meas, qs_meas
         vm_prev, vs_prev = vm_est, vs_est
-        Fm_held, Fs_held = F_m + F_pas, F_s
+        # The TDPC books the force the actuator really applies (after saturation).
+        Fm_held = _saturate(F_m + F_pas, max_force)
+        Fs_held = _saturate(F_s + F_pas_s, max_force)
         if k < n_periods:
             _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp, Fm_held,
                         Fs_held)

@@ -2,8 +2,9 @@
 
 A sample is in contact when q_s < wall_position. A contact episode starts at each sample
 where the slave goes from free space into the wall: a stable contact is one episode, a
-bouncing slave several. The damper's energy in period k is -F_pas(k) (q_m(k+1) - q_m(k)):
-the work the held damper force took out of the master (the integral of d v_m^2).
+bouncing slave several. The dampers' energy in period k is -F_pas(k) (q_m(k+1) - q_m(k))
+- F_pas_s(k) (q_s(k+1) - q_s(k)): the work the held damper forces took out of the devices
+(the integral of d v^2); the damper force RMS is that of sqrt(F_pas^2 + F_pas_s^2).
 
 `summarise` is compiled so a batched sweep computes the same numbers next to the kernel, without
 keeping time series; `metrics_dict` turns its row into the `metrics.json` RUN dict.
@@ -17,7 +18,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from telepass.kernel import F_PAS, H_ROW, Q_M, Q_S
+from telepass.kernel import F_PAS, F_PAS_S, H_ROW, Q_M, Q_S
 from telepass.scenario import Scenario
 
 # Row layout: the whole-run figures, then SEGMENT_FIELDS for each segment.
@@ -51,8 +52,11 @@ def summarise(out, n_valid, n_total, sample_rate, q_w, starts, mu, row):
         base = _N_RUN + _N_SEG * seg
         q_s = out[Q_S, k]
         in_contact = q_s < q_w
-        F_pas = out[F_PAS, k]
-        energy = -F_pas * (out[Q_M, k + 1] - out[Q_M, k]) if k + 1 < n_valid else 0.0
+        F_pas, F_pas_s = out[F_PAS, k], out[F_PAS_S, k]
+        energy = 0.0
+        if k + 1 < n_valid:
+            energy = (-F_pas * (out[Q_M, k + 1] - out[Q_M, k])
+                      - F_pas_s * (out[Q_S, k + 1] - out[Q_S, k]))
         phase = 1 if in_contact else 0
         if in_contact:
             if k == 0 or not was_in_contact:
@@ -63,7 +67,7 @@ def summarise(out, n_valid, n_total, sample_rate, q_w, starts, mu, row):
             err2 += e * e
             n_free += 1
         row[base + 3 + 3 * phase] += energy
-        force2[seg, phase] += F_pas * F_pas
+        force2[seg, phase] += F_pas * F_pas + F_pas_s * F_pas_s
         count[seg, phase] += 1.0
         row[2] += energy
         H_min = min(H_min, out[H_ROW, k])

@@ -51,7 +51,9 @@ def plot_run(result: Result, path: str | Path | None = None):
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_ylabel("energy [J]")
     ax = axes[3]
-    ax.plot(result.t, result.F_pas, color="C3", label="$F_{pas}$ modulated damper")
+    ax.plot(result.t, result.F_pas, color="C3", label="$F_{pas}$ modulated damper (master)")
+    if result.tdpc.damper_location == "both":
+        ax.plot(result.t, result.F_pas_s, color="C4", label="modulated damper (slave)")
     ax.set_ylabel("force [N]")
     ax.set_xlabel("time [s]")
     for ax in axes:

@@ -14,8 +14,8 @@ from telepass.scenario import Scenario
 from telepass.tdpc import TdpcOptions
 
 UNITS = {"t": "s", "q_m": "m", "q_s": "m", "v_m": "m/s", "v_s": "m/s", "F_h": "N", "F_m": "N",
-         "F_s": "N", "F_e": "N", "F_pas": "N", "H": "J", "W_m": "J", "W_s": "J", "W_h": "J",
-         "W_e": "J"}
+         "F_s": "N", "F_e": "N", "F_pas": "N", "F_pas_s": "N", "H": "J", "W_m": "J", "W_s": "J",
+         "W_h": "J", "W_e": "J"}
 
 
 @dataclass
@@ -24,7 +24,8 @@ class Result:
 
     q_*, v_*: sampled positions and true velocities; F_h, F_e: human and environment forces at
     t_k; F_m, F_s: controller commands held over [t_k, t_k+1) (the master actuator applies
-    F_m + F_pas); F_pas: modulated damper force (eq. 16); H: monitored balance after period k;
+    F_m + F_pas); F_pas, F_pas_s: modulated damper forces (eq. 16) at the master and, with
+    `damper_location = "both"`, at the slave; H: monitored balance after period k;
     W_*: work done on the devices up to t_k by the master/slave actuators, human, environment,
     integrated in the plant independently of the TDPC bookkeeping.
     """
@@ -41,6 +42,7 @@ class Result:
     F_s: np.ndarray
     F_e: np.ndarray
     F_pas: np.ndarray
+    F_pas_s: np.ndarray
     H: np.ndarray
     W_m: np.ndarray
     W_s: np.ndarray

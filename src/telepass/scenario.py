@@ -92,7 +92,11 @@ class Tdpc(_Strict):
 
     preset: Preset = "extended"
     alpha: NonNegative = 1000.0  # eq. (16) gain, Ns/(m J)
-    max_damping: Positive | None = None  # Ns/m; None: unlimited, as in the paper
+    # Ns/m. Omitted: per port, the sampled-data default M * sample_rate (half the limit
+    # 2 M * sample_rate beyond which a held damper destabilises the device, see
+    # `telepass.tdpc.sampled_damping_limit`); "none": unlimited, as in the paper.
+    max_damping: Positive | Literal["none"] | None = None
+    damper_location: Literal["master", "both"] = "master"  # "both": one at each port
     device_dynamics: bool | None = None  # None: from the preset
     master_dissipation: Dissipation | None = None
     slave_dissipation: Dissipation | None = None
@@ -100,7 +104,16 @@ class Tdpc(_Strict):
 
 
 class Sensors(_Strict):
+    """What the controller measures; all ideal by default. Noise is drawn from `seed`."""
+
     velocity: Literal["backward-difference", "measured"] = "backward-difference"
+    position_resolution: NonNegative = 0.0  # m, encoder step (positions quantised); 0: exact
+    force_noise: NonNegative = 0.0  # N, std of Gaussian noise on each force sensor (F_h, F_e)
+    force_bias: float = 0.0  # N, added to each force sensor
+
+
+class Actuators(_Strict):
+    max_force: Positive | None = None  # N, saturation of each actuator; None: unlimited
 
 
 class Integrator(_Strict):
@@ -124,7 +137,9 @@ class Scenario(_Strict):
     environment: Environment
     tdpc: Tdpc = Tdpc()
     sensors: Sensors = Sensors()
+    actuators: Actuators = Actuators()
     integrator: Integrator = Integrator()
+    seed: int = Field(default=0, ge=0, lt=2**63)  # of the sensor noise: same seed, same run
 
     @model_validator(mode="after")
     def _bounded_length(self) -> Scenario:

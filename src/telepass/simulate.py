@@ -18,6 +18,7 @@ from telepass.tdpc import kernel_parameters, resolve
 
 # Largest (rate x RK4 step): keeps the plant integration accurate, far inside RK4's stability.
 MAX_RATE_STEP = 0.05
+MAX_SUBSTEPS = 1000  # walls up to ~1.5e9 N/m on the paper's slave at 1 kHz
 
 
 def simulate(scenario: Scenario | str, tdpc: str | None = None) -> Result:
@@ -35,14 +36,27 @@ def simulate(scenario: Scenario | str, tdpc: str | None = None) -> Result:
 
 
 def plant_substeps(scenario: Scenario) -> int:
-    """RK4 steps per sample period: at least `integrator.substeps`, more for stiff modes."""
+    """RK4 steps per sample period: at least `integrator.substeps`, more for stiff modes.
+
+    Refuses (ScenarioError naming the key) a mode so fast that it would need more than
+    MAX_SUBSTEPS steps per period, rather than integrate it inaccurately or for hours.
+    """
     m, s, h, e = scenario.master, scenario.slave, scenario.human, scenario.environment
-    k_max = max(seg.stiffness for seg in e.segments)
-    rate = max(
-        math.sqrt(h.stiffness / m.mass), (m.damping + h.damping) / m.mass,
-        math.sqrt(k_max / s.mass), (s.damping + e.damping) / s.mass,
-    )
-    needed = math.ceil(rate / scenario.sample_rate / MAX_RATE_STEP)
+    stiffest = max(range(len(e.segments)), key=lambda i: e.segments[i].stiffness)
+    rates = {
+        "human.stiffness": math.sqrt(h.stiffness / m.mass),
+        "human.damping": (m.damping + h.damping) / m.mass,
+        f"environment.segments.{stiffest}.stiffness":
+            math.sqrt(e.segments[stiffest].stiffness / s.mass),
+        "environment.damping": (s.damping + e.damping) / s.mass,
+    }
+    key = max(rates, key=rates.__getitem__)
+    needed = math.ceil(rates[key] / scenario.sample_rate / MAX_RATE_STEP)
+    if needed > MAX_SUBSTEPS:
+        raise ScenarioError(f"scenario '{scenario.name}'", key,
+                            f"the plant mode of {rates[key]:.4g} rad/s needs {needed} RK4 steps "
+                            f"per sample period (limit {MAX_SUBSTEPS}); lower it or raise "
+                            "sample_rate")
     return max(scenario.integrator.substeps, needed)
 
 
@@ -56,6 +70,14 @@ def _setpoint_table(sp: SineSetpoint | ConstantSetpoint, sample_rate: float, n_s
     """
     stage_times = np.arange(n_samples * 2 * n_sub + 1) / (2 * n_sub * sample_rate)
     return setpoint(sp, stage_times)
+
+
+def force_noise(scenario: Scenario) -> np.ndarray:
+    """Noise of the two force sensors (F_h, F_e) at every sample, from the scenario's seed."""
+    std = scenario.sensors.force_noise
+    if std == 0.0:
+        return np.zeros((2, 0))
+    return np.random.default_rng(scenario.seed).normal(0.0, std, (2, scenario.n_samples + 1))
 
 
 def kernel_inputs(scenario: Scenario, options) -> tuple:
@@ -72,7 +94,10 @@ def kernel_inputs(scenario: Scenario, options) -> tuple:
         np.array([seg.start for seg in env.segments]),
         np.array([seg.stiffness for seg in env.segments]),
         gain_matrix(scenario.controller),
-        kernel_parameters(options, scenario.controller),
+        kernel_parameters(options, scenario),
+        np.array([scenario.sensors.position_resolution, scenario.sensors.force_bias,
+                  scenario.actuators.max_force or np.inf]),
+        force_noise(scenario),
         float(scenario.sample_rate),
         scenario.n_samples,
         n_sub,

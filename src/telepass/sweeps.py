@@ -20,7 +20,7 @@ import numpy as np
 from telepass.batch import N_SIGNALS, run_scenarios
 from telepass.errors import ScenarioError
 from telepass.executors import DaskExecutor, LocalExecutor
-from telepass.grid import Point, check_axes, grid_points, parse_spec
+from telepass.grid import Point, check_axes, check_points, grid_points, parse_spec
 from telepass.kernel import SIGNALS
 from telepass.loading import load_scenario
 from telepass.metrics import flatten, metrics_dict, row_length
@@ -138,6 +138,7 @@ def sweep(scenario: Scenario | str, grid: dict[str, list[Any] | str],
         raise ScenarioError("--keep-timeseries", None, "needs one duration and sample_rate "
                             "for every run (they are swept)")
     points = grid_points(axes, presets)
+    check_points(base, points)
     manifest = {"scenario": base.model_dump(), "grid": axes, "tdpc": presets,
                 "keep_timeseries": keep_timeseries}
     directory = Path(out) if out is not None else None

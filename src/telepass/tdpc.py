@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
-from telepass.scenario import Controller, Tdpc
+from telepass.scenario import Scenario, Tdpc
 
 NEVER, ALWAYS, WHEN_NEGATIVE = 0, 1, 2
 _DISSIPATION_CODES = {"never": NEVER, "always": ALWAYS, "when-negative": WHEN_NEGATIVE}
@@ -48,7 +48,8 @@ class TdpcOptions:
     slave_dissipation: str
     energy_scaling: bool
     alpha: float
-    max_damping: float | None
+    max_damping: float | str | None
+    damper_location: str
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)
@@ -68,17 +69,48 @@ def resolve(section: Tdpc, preset: str | None = None) -> TdpcOptions:
             if value is not None:
                 options[key] = value
     return TdpcOptions(preset=name, alpha=section.alpha, max_damping=section.max_damping,
+                       damper_location=section.damper_location,
                        **options)  # type: ignore[arg-type]
 
 
-def kernel_parameters(options: TdpcOptions, controller: Controller) -> np.ndarray:
-    """Flat numbers for the kernel: enabled, dynamics, dissipation codes, scale, alpha, d_max."""
-    scale = controller.force_scale / controller.position_scale if options.energy_scaling else 1.0
-    d_max = np.inf if options.max_damping is None else options.max_damping
+def sampled_damping_limit(M: float, sample_rate: float) -> float:
+    """Largest damping a held, backward-difference damper can put on a mass M: 2 M / T.
+
+    With d held over a period T from v^(k) = (q(k) - q(k-1)) / T, a free mass obeys
+    v(k+1) = v(k) - a v^(k) and v^(k+1) = v(k) - (a/2) v^(k), a = d T / M, whose
+    characteristic polynomial z^2 - (1 - a/2) z + a/2 has both roots inside the unit circle
+    iff a < 2 (Jury: |a/2| < 1 and |1 - a/2| < 1 + a/2). Friction only adds damping.
+    """
+    return 2.0 * M * sample_rate
+
+
+def default_max_damping(M: float, sample_rate: float) -> float:
+    """The default `max_damping` of a port: half the sampled-data limit, M / T.
+
+    At a = 1 the roots are 0.25 +- 0.66j (|z| = 0.71): well damped, with margin for friction,
+    the controller's own gains and a slightly wrong mass.
+    """
+    return 0.5 * sampled_damping_limit(M, sample_rate)
+
+
+def kernel_parameters(options: TdpcOptions, scenario: Scenario) -> np.ndarray:
+    """Flat numbers for the kernel: enabled, dynamics, dissipation codes, scale, alpha,
+    d_max at the master and at the slave, and whether the slave has a damper."""
+    c = scenario.controller
+    scale = c.force_scale / c.position_scale if options.energy_scaling else 1.0
+    d_max = []
+    for device in (scenario.master, scenario.slave):
+        if options.max_damping is None:
+            d_max.append(default_max_damping(device.mass, scenario.sample_rate))
+        elif options.max_damping == "none":
+            d_max.append(np.inf)
+        else:
+            d_max.append(float(options.max_damping))
     return np.array([
         float(options.enabled), float(options.device_dynamics),
         _DISSIPATION_CODES[options.master_dissipation],
-        _DISSIPATION_CODES[options.slave_dissipation], scale, options.alpha, d_max,
+        _DISSIPATION_CODES[options.slave_dissipation], scale, options.alpha, d_max[0], d_max[1],
+        float(options.damper_location == "both"),
     ])
 
 
