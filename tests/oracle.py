@@ -53,16 +53,20 @@ def _rates(sc, t, state, F_m, F_s):
     return [v_m, a_m, v_s, a_s, F_m * v_m, F_s * v_s, F_h * v_m, F_e * v_s]
 
 
+def _step(state, rates, dt):
+    return [x + dt * d for x, d in zip(state, rates, strict=True)]
+
+
 def _rk4(sc, k, T, n_sub, state, F_m, F_s):
     h = T / n_sub
     for j in range(n_sub):
         t = (k + j / n_sub) * T
         k1 = _rates(sc, t, state, F_m, F_s)
-        k2 = _rates(sc, t + 0.5 * h, [x + 0.5 * h * d for x, d in zip(state, k1)], F_m, F_s)
-        k3 = _rates(sc, t + 0.5 * h, [x + 0.5 * h * d for x, d in zip(state, k2)], F_m, F_s)
-        k4 = _rates(sc, t + h, [x + h * d for x, d in zip(state, k3)], F_m, F_s)
+        k2 = _rates(sc, t + 0.5 * h, _step(state, k1, 0.5 * h), F_m, F_s)
+        k3 = _rates(sc, t + 0.5 * h, _step(state, k2, 0.5 * h), F_m, F_s)
+        k4 = _rates(sc, t + h, _step(state, k3, h), F_m, F_s)
         state = [x + h / 6 * (a + 2 * b + 2 * c + d)
-                 for x, a, b, c, d in zip(state, k1, k2, k3, k4)]
+                 for x, a, b, c, d in zip(state, k1, k2, k3, k4, strict=True)]
     return state
 
 
@@ -111,7 +115,6 @@ def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
             break
         F_h, F_e = _forces(sc, k / sc.sample_rate, q_m, v_m, q_s, v_s)
         q = {"m": encoder(q_m), "s": encoder(q_s)}
-        Fh_meas = F_h + sc.sensors.force_bias + (noise[0, k] if noise.shape[1] else 0.0)
         Fe_meas = F_e + sc.sensors.force_bias + (noise[1, k] if noise.shape[1] else 0.0)
         if sc.sensors.velocity == "measured":
             v = {"m": v_m, "s": v_s}

@@ -26,6 +26,7 @@ from rich.table import Table
 from rich.text import Text
 
 from telepass.errors import ScenarioError
+from telepass.outputs import OutputDir
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Passivity-based bilateral telemanipulation: simulate, reproduce, "
@@ -80,19 +81,20 @@ def run(
         formats = _formats(fmt)
         sc = load_scenario(scenario or "paper", set_ or [])
         presets = tdpc or (MAIN_JOB_PRESETS if scenario is None else [sc.tdpc.preset])
+        directory = out or Path("telepass-out") / sc.name
+        target = OutputDir(directory).claim(
+            ["metrics.json", *(f"timeseries-{p}.csv" for p in presets),
+             *(f"figure-{p}.{ext}" for p in presets for ext in formats)])
         results = {preset: simulate(sc, preset) for preset in presets}
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
-    directory = out or Path("telepass-out") / sc.name
     metrics = {"scenario": sc.name, "runs": {p: r.metrics for p, r in results.items()}}
     try:
-        directory.mkdir(parents=True, exist_ok=True)
-        (directory / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n",
-                                                encoding="utf-8")
         for preset, result in results.items():
-            result.to_csv(directory / f"timeseries-{preset}.csv")
+            target.write(f"timeseries-{preset}.csv", result.to_csv)
             for ext in formats:
-                result.plot(directory / f"figure-{preset}.{ext}")
+                target.write(f"figure-{preset}.{ext}", result.plot)
+        target.write_text("metrics.json", json.dumps(metrics, indent=2) + "\n")
     except OSError as exc:
         raise _fail(f"{directory}: cannot write output: {exc.strerror or exc}", 1) from None
     if as_json:
@@ -167,19 +169,20 @@ def design(
     try:
         formats = _formats(fmt)
         sc = load_scenario(scenario, set_ or [])
+        names = [f"design-{kind}.{ext}" for kind in ("bound", "re-zin", "eta") for ext in formats]
+        target = OutputDir(out).claim(names) if out is not None else None
         report = design_report(sc, ke_max)
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
-    if out is not None:
+    if target is not None:
         from telepass.design_plots import plot_bound_map, plot_eta, plot_re_zin
 
+        ke = report["bounded_environment"]["ke_max"]
         try:
-            out.mkdir(parents=True, exist_ok=True)
             for ext in formats:
-                plot_bound_map(sc, report, out / f"design-bound.{ext}")
-                plot_re_zin(sc, report["bounded_environment"]["ke_max"],
-                            out / f"design-re-zin.{ext}")
-                plot_eta(sc, out / f"design-eta.{ext}")
+                target.write(f"design-bound.{ext}", lambda p: plot_bound_map(sc, report, p))
+                target.write(f"design-re-zin.{ext}", lambda p: plot_re_zin(sc, ke, p))
+                target.write(f"design-eta.{ext}", lambda p: plot_eta(sc, p))
         except OSError as exc:
             raise _fail(f"{out}: cannot write output: {exc.strerror or exc}", 1) from None
     if as_json:
@@ -326,16 +329,15 @@ def complementarity(
     from telepass.complementarity_plots import plot_energy, plot_map
     from telepass.executors import make_executor
     from telepass.loading import load_scenario
-    from telepass.sweep_store import refuse_foreign, write_atomically
 
     directory = out
-    names = ["summary.md", *(f"complementarity-{kind}.{ext}" for kind in ("energy", "map")
-                             for ext in FORMATS)]
     try:
         formats = _formats(fmt)
         sc = load_scenario(scenario, set_ or [])
         directory = out or Path("telepass-out") / f"complementarity-{sc.name}"
-        refuse_foreign(directory, names, "complementarity.json", "--out")
+        target = OutputDir(directory).claim(
+            ["complementarity.json", "summary.md",
+             *(f"complementarity-{kind}.{ext}" for kind in ("energy", "map") for ext in formats)])
         executor = make_executor(workers, scheduler)
         with _progress_bar(f"complementarity {sc.name}") as progress:
             report = run_map(sc, ke, mu_lambda, fraction, executor, progress)
@@ -344,17 +346,13 @@ def complementarity(
     except KeyboardInterrupt:
         raise _fail("interrupted", 130) from None
     text = json.dumps(report, indent=2) + "\n"
+    summary = summary_markdown(report)
     try:
-        directory.mkdir(parents=True, exist_ok=True)
-        write_atomically(directory / "complementarity.json",
-                         lambda p: p.write_text(text, encoding="utf-8"))
-        summary = summary_markdown(report)
-        write_atomically(directory / "summary.md",
-                         lambda p: p.write_text(summary, encoding="utf-8"))
         for ext in formats:
             for kind, plot in (("energy", plot_energy), ("map", plot_map)):
-                write_atomically(directory / f"complementarity-{kind}.{ext}",
-                                 lambda p, plot=plot: plot(report, p))
+                target.write(f"complementarity-{kind}.{ext}", lambda p, plot=plot: plot(report, p))
+        target.write_text("summary.md", summary)
+        target.write_text("complementarity.json", text)
     except OSError as exc:
         raise _fail(f"{directory}: cannot write output: {exc.strerror or exc}", 1) from None
     if as_json:

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from telepass.loading import load_scenario
+from telepass.outputs import OutputDir
 from telepass.plots import plot_balances
 from telepass.result import Result
 from telepass.simulate import simulate
@@ -129,17 +130,20 @@ def summary_markdown(claims: list[Claim]) -> str:
 
 def reproduce(out: Path, formats: tuple[str, ...] = ("png",)) -> list[Claim]:
     """Run Fig. 3 and Figs. 4-7, write figures, metrics.json and summary.md into `out`."""
-    out.mkdir(parents=True, exist_ok=True)
+    figures = [f"figure-fig3.{fmt}" for fmt in formats] + [
+        f"figure-{fig}-{preset}.{fmt}" for fig, preset in FIGURE_PRESETS.items()
+        for fmt in formats]
+    directory = OutputDir(out).claim([*figures, "metrics.json", "summary.md"])
     balances = fig3_runs()
     runs = section6_runs()
     for fmt in formats:
-        plot_balances(list(balances.values()), list(FIG3_BALANCES.values()),
-                      out / f"figure-fig3.{fmt}")
+        directory.write(f"figure-fig3.{fmt}", lambda p: plot_balances(
+            list(balances.values()), list(FIG3_BALANCES.values()), p))
         for fig, result in runs.items():
-            result.plot(out / f"figure-{fig}-{result.tdpc.preset}.{fmt}")
+            directory.write(f"figure-{fig}-{result.tdpc.preset}.{fmt}", result.plot)
     claims = fig3_claims(balances) + section6_claims(runs)
     metrics = {"fig3": {p: r.metrics for p, r in balances.items()},
                **{fig: {"preset": r.tdpc.preset, **r.metrics} for fig, r in runs.items()}}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
-    (out / "summary.md").write_text(summary_markdown(claims), encoding="utf-8")
+    directory.write_text("metrics.json", json.dumps(metrics, indent=2) + "\n")
+    directory.write_text("summary.md", summary_markdown(claims))
     return claims

@@ -24,9 +24,10 @@ from telepass.grid import Point, check_axes, check_points, grid_points, parse_sp
 from telepass.kernel import SIGNALS
 from telepass.loading import load_scenario
 from telepass.metrics import flatten, metrics_dict, row_length
+from telepass.outputs import OutputDir
 from telepass.result import UNITS
 from telepass.scenario import Scenario
-from telepass.sweep_store import SweepStore, write_atomically
+from telepass.sweep_store import SweepStore
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -178,7 +179,8 @@ def to_dataset(base: Scenario, axes: dict[str, list[Any]], presets: list[str],
 def write_outputs(directory: Path, ds: xr.Dataset, axes: dict[str, list[Any]],
                   presets: list[str], values: np.ndarray, base: Scenario) -> None:
     """`sweep.nc` (the Dataset, NetCDF-4) and `sweep.csv` (one row per run), atomically."""
-    write_atomically(directory / "sweep.nc", lambda p: ds.to_netcdf(p, engine="netcdf4"))
+    out = OutputDir(directory)
+    out.write("sweep.nc", lambda p: ds.to_netcdf(p, engine="netcdf4"))
     kinds = metric_columns(base)
     header = [*axes, "tdpc", *kinds]
 
@@ -192,7 +194,7 @@ def write_outputs(directory: Path, ds: xr.Dataset, axes: dict[str, list[Any]],
                                                                     strict=True)]
                 writer.writerow(cells)
 
-    write_atomically(directory / "sweep.csv", write_csv)
+    out.write("sweep.csv", write_csv)
 
 
 def _typed(value: float, kind: type) -> Any:

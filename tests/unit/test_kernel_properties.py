@@ -9,10 +9,10 @@ import math
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
+from tests.oracle import simulate_slowly
 
 import telepass
 from telepass.scenario import PRESET_NAMES
-from tests.oracle import simulate_slowly
 
 log_uniform = lambda lo, hi: st.floats(math.log(lo), math.log(hi)).map(math.exp)  # noqa: E731
 

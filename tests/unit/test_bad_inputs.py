@@ -1,0 +1,122 @@
+"""Every bad input, on every command: one line on stderr naming the file (or option), the key
+and the problem; exit code 2; no traceback; nothing written."""
+
+import pytest
+from typer.testing import CliRunner
+
+from telepass.cli import app
+
+runner = CliRunner()
+PAPER = """
+name = "p"
+duration = 1.0
+sample_rate = 1000.0
+[master]
+mass = 0.64
+damping = 3.4
+[slave]
+mass = 0.61
+damping = 11.0
+[controller]
+type = "position-force"
+kp = 4000.0
+kv = 80.0
+position_scale = 0.75
+force_scale = 0.5
+[human]
+stiffness = 20.0
+damping = 4.0
+setpoint = { type = "sine", amplitude = 0.4, frequency = 0.16 }
+[environment]
+wall_position = -0.2
+segments = [ { start = 0.0, stiffness = 450.0 }, { start = 0.5, stiffness = 2000.0 } ]
+[tdpc]
+preset = "extended"
+alpha = 1000.0
+"""
+
+# (file edit (old, new) or None, extra arguments, words the message must contain)
+CASES = [
+    (None, ["run", "no/such/file.toml"], "no such file or built-in scenario"),
+    ("DIR", ["run"], "cannot read"),
+    ("BINARY", ["run"], "cannot read"),
+    (("[master]", "[master"), ["run"], "malformed TOML"),
+    (("mass = 0.61", "mas = 0.61"), ["run"], "slave.mas: unknown key (did you mean 'mass'?)"),
+    (("[tdpc]", "[tdcp]"), ["run"], "tdcp: unknown key (did you mean 'tdpc'?)"),
+    (("kp = 4000.0", 'kp = "4000"'), ["run"], "controller.kp: Input should be a valid number"),
+    (("kv = 80.0", "kv = true"), ["run"], "controller.kv: Input should be a valid number"),
+    (("mass = 0.64", "mass = 0.0"), ["run"], "master.mass: Input should be greater than 0"),
+    (("mass = 0.61", "mass = -1.0"), ["run"], "slave.mass: Input should be greater than 0"),
+    (("damping = 3.4", "damping = -0.1"), ["run"], "master.damping: Input should be greater"),
+    (("kp = 4000.0", "kp = nan"), ["run"], "controller.kp: Input should be a finite number"),
+    (("stiffness = 20.0", "stiffness = inf"), ["run"], "human.stiffness: Input should be a finite"),
+    (("sample_rate = 1000.0", "sample_rate = 0.0"), ["run"], "sample_rate: Input should be"),
+    (("sample_rate = 1000.0", "sample_rate = -5.0"), ["run"], "sample_rate: Input should be"),
+    (("duration = 1.0", "duration = 0.0"), ["run"], "duration: Input should be greater than 0"),
+    (("segments = [", "segments = [] #"), ["run"], "environment.segments: List should have"),
+    (("start = 0.5", "start = 0.0"), ["run"], "environment.segments.1.start: must be later"),
+    (("start = 0.0, stiffness = 450.0", "start = -1.0, stiffness = 450.0"), ["run"],
+     "environment.segments.0.start: Input should be greater than or equal to 0"),
+    (("stiffness = 2000.0", "stiffness = -1.0"), ["run"],
+     "environment.segments.1.stiffness: Input should be greater than or equal to 0"),
+    (("alpha = 1000.0", "alpha = -1.0"), ["run"], "tdpc.alpha: Input should be greater"),
+    (("position_scale = 0.75", "position_scale = 0.0"), ["run"], "controller.position_scale"),
+    (("force_scale = 0.5", "force_scale = -0.5"), ["run"], "controller.force_scale: Input should"),
+    (('preset = "extended"', 'preset = "fancy"'), ["run"], "tdpc.preset: Input should be"),
+    (('type = "position-force"', 'type = "pid"'), ["run"], "controller.type: Input should be"),
+    (('type = "sine"', 'type = "square"'), ["run"], "human.setpoint.type: unknown type 'square'"),
+    (("[tdpc]", "[tdpc]\nmax_damping = 0.0"), ["run"], "tdpc.max_damping"),
+    (("[tdpc]", '[tdpc]\ndamper_location = "slave"'), ["run"], "tdpc.damper_location"),
+    (("[tdpc]", "[sensors]\nforce_noise = -1.0\n[tdpc]"), ["run"], "sensors.force_noise"),
+    (("[tdpc]", "[actuators]\nmax_force = 0.0\n[tdpc]"), ["run"], "actuators.max_force"),
+    (("name = \"p\"", "name = \"p\"\nseed = -1"), ["run"], "seed: Input should be greater"),
+    (None, ["run", "paper", "--set", "controller.kpp=3"],
+     "--set: controller.kpp: unknown key (did you mean 'kp'?)"),
+    (None, ["run", "paper", "--set", "controller.kp=[1,"], "--set: controller.kp: cannot parse"),
+    (None, ["run", "paper", "--set", "environment.segments.7.stiffness=1"],
+     "--set: environment.segments.7: index out of range"),
+    (None, ["run", "paper", "--set", "controller.kp"], "--set: controller.kp: expected KEY=VALUE"),
+    (None, ["run", "paper", "--tdpc", "fancy"], "--tdpc: unknown preset 'fancy'"),
+    (None, ["run", "paper", "--format", "gif"], "--format: unknown figure format 'gif'"),
+    (None, ["run", "paper", "--set", "environment.segments.1.stiffness=1e12"],
+     "environment.segments.1.stiffness: the plant mode"),
+    (None, ["design", "paper", "--ke-max", "0"], "--ke-max: must be a finite stiffness > 0"),
+    (None, ["design", "paper", "--ke-max", "-5"], "--ke-max: must be a finite stiffness > 0"),
+    (None, ["sweep", "paper", "--grid", "controller.kp=1:2"], "--grid: controller.kp: expected"),
+    (None, ["sweep", "paper", "--grid", "controller.kp=a:2:3"], "--grid: controller.kp: start"),
+    (None, ["sweep", "paper", "--grid", "tdpc.alpha=0:1:3log"], "a log range needs"),
+    (None, ["sweep", "paper", "--grid", "controller.kv=-1,2"], "--grid: controller.kv: Input"),
+    (None, ["sweep", "paper", "--grid", "controller.kv=1,2", "--scheduler", "x"], "--scheduler"),
+    (None, ["complementarity", "paper", "--ke", "-1,100"], "--ke: values must be numbers > 0"),
+    (None, ["complementarity", "paper", "--mu-lambda", "0:1:3"], "--mu-lambda: values must be"),
+]
+
+
+@pytest.mark.parametrize(("edit", "args", "words"), CASES)
+def test_bad_input(tmp_path, edit, args, words):
+    path = tmp_path / "scenario.toml"
+    if edit == "DIR":
+        path.mkdir()
+    elif edit == "BINARY":
+        path.write_bytes(b"\xff\xfe\x00name")
+    elif edit is not None:
+        old, new = edit
+        assert old in PAPER
+        path.write_text(PAPER.replace(old, new, 1))
+    if edit is not None:
+        args = [*args, str(path)]
+    out = tmp_path / "out"
+    result = runner.invoke(app, [*args, "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("telepass: error: ")
+    assert words in lines[0]
+    if edit is not None:
+        assert str(path) in lines[0]  # names the file
+    assert "Traceback" not in result.output
+    assert not out.exists()  # nothing written
+
+
+def test_there_are_at_least_30_cases():
+    assert len(CASES) >= 30
