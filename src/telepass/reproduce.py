@@ -10,6 +10,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from telepass.hardware_effects import hardware_markdown, hardware_runs
 from telepass.loading import load_scenario
 from telepass.outputs import OutputDir
 from telepass.plots import plot_balances
@@ -111,7 +112,7 @@ def section6_claims(runs: dict[str, Result]) -> list[Claim]:
     ]
 
 
-def summary_markdown(claims: list[Claim]) -> str:
+def summary_markdown(claims: list[Claim], extra: list[str] | None = None) -> str:
     lines = [
         "# telepass reproduce: Section VI of Franken et al. (ICRA 2011)",
         "",
@@ -124,7 +125,7 @@ def summary_markdown(claims: list[Claim]) -> str:
         lines.append(f"| {c.figure} | {c.statement} | {c.measure} | {c.value} | "
                      f"{'yes' if c.holds else '**no**'} |")
     held = sum(c.holds for c in claims)
-    lines += ["", f"{held} of {len(claims)} statements hold."]
+    lines += ["", f"{held} of {len(claims)} statements hold.", *(extra or [])]
     return "\n".join(lines) + "\n"
 
 
@@ -142,8 +143,11 @@ def reproduce(out: Path, formats: tuple[str, ...] = ("png",)) -> list[Claim]:
         for fig, result in runs.items():
             directory.write(f"figure-{fig}-{result.tdpc.preset}.{fmt}", result.plot)
     claims = fig3_claims(balances) + section6_claims(runs)
+    hardware = hardware_runs()
     metrics = {"fig3": {p: r.metrics for p, r in balances.items()},
-               **{fig: {"preset": r.tdpc.preset, **r.metrics} for fig, r in runs.items()}}
+               **{fig: {"preset": r.tdpc.preset, **r.metrics} for fig, r in runs.items()},
+               "hardware": {name: {p: r.metrics for p, r in by_preset.items()}
+                            for name, by_preset in hardware.items()}}
     directory.write_text("metrics.json", json.dumps(metrics, indent=2) + "\n")
-    directory.write_text("summary.md", summary_markdown(claims))
+    directory.write_text("summary.md", summary_markdown(claims, hardware_markdown(hardware)))
     return claims
