@@ -18,9 +18,9 @@ def test_run_writes_metrics_timeseries_and_figures(tmp_path):
                                  "--out", str(out), "--format", "png", "--format", "svg"])
     assert result.exit_code == 0, result.output
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["figure-none.png", "figure-none.svg", "figure-standard.png",
-                     "figure-standard.svg", "metrics.json", "timeseries-none.csv",
-                     "timeseries-standard.csv"]
+    assert names == [".telepass-outputs.json", "figure-none.png", "figure-none.svg",
+                     "figure-standard.png", "figure-standard.svg", "metrics.json",
+                     "timeseries-none.csv", "timeseries-standard.csv"]
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["scenario"] == "paper"
     assert list(metrics["runs"]) == ["standard", "none"]
@@ -73,7 +73,8 @@ def test_sweep_writes_dataset_and_csv_and_resumes_without_rerunning(tmp_path):
             "--set", "duration=1", "--out", str(out)]
     first = runner.invoke(app, args)
     assert first.exit_code == 0, first.output
-    assert {p.name for p in out.iterdir()} == {"sweep.json", "chunks", "sweep.nc", "sweep.csv"}
+    assert {p.name for p in out.iterdir()} == {"sweep.json", "chunks", "sweep.nc", "sweep.csv",
+                                               ".telepass-outputs.json"}
     assert "2 runs" in first.stdout and "0 diverged" in first.stdout
     stamps = {p: p.stat().st_mtime_ns for p in (out / "chunks").iterdir()}
     again = runner.invoke(app, args)
@@ -92,5 +93,6 @@ def test_complementarity_writes_json_figures_and_summary(tmp_path):
     assert [e["ke"] for e in report["per_ke"]] == [300.0, 3000.0]
     assert len(report["map"]["none_stable"]) == 2  # mu*lam rows
     assert {p.name for p in out.iterdir()} == {"complementarity.json", "summary.md",
+                                               ".telepass-outputs.json",
                                                "complementarity-energy.png",
                                                "complementarity-map.png"}
