@@ -53,36 +53,34 @@ class BatchResult:
     series: np.ndarray | None   # (R, signals, samples) when kept
 
 
+def _stack_padded(arrays: list[np.ndarray], fill: float = 0.0) -> np.ndarray:
+    """Arrays of equal shape but for the last axis, stacked and padded at its end."""
+    longest = max(a.shape[-1] for a in arrays)
+    stacked = np.full((len(arrays), *arrays[0].shape[:-1], longest), fill)
+    for i, a in enumerate(arrays):
+        stacked[i, ..., :a.shape[-1]] = a
+    return stacked
+
+
 def run_scenarios(runs: list[tuple[Scenario, str | None]],
                   keep_timeseries: bool = False) -> BatchResult:
-    """Simulate each (scenario, preset) pair; presets as in `simulate(..., tdpc=preset)`."""
+    """Simulate each (at least one) (scenario, preset) pair; presets as in `simulate`."""
     inputs = [kernel_inputs(sc, resolve(sc.tdpc, preset)) for sc, preset in runs]
     R = len(inputs)
-    columns = list(zip(*inputs, strict=True)) if inputs else [[]] * 15
     (dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, noise, rates, n_periods, n_sub,
-     velocity) = columns
+     velocity) = zip(*inputs, strict=True)
     tables: dict[int, int] = {}
     sp_index = np.array([tables.setdefault(id(t), len(tables)) for t in sp], dtype=np.int64)
-    unique = list({id(t): t for t in sp}.values())
-    longest = max((t.shape[1] for t in unique), default=1)
-    sp_tables = np.zeros((len(unique), 2, longest))
-    for i, t in enumerate(unique):
-        sp_tables[i, :, :t.shape[1]] = t
+    sp_tables = _stack_padded(list({id(t): t for t in sp}.values()))
     n_segs = np.array([len(s) for s in starts], dtype=np.int64)
-    width = int(n_segs.max(initial=1))
-    pad_starts = np.full((R, width), np.inf)
-    pad_stiffs = np.zeros((R, width))
-    for r in range(R):
-        pad_starts[r, :n_segs[r]] = starts[r]
-        pad_stiffs[r, :n_segs[r]] = stiffs[r]
+    width = int(n_segs.max())
+    pad_starts = _stack_padded(starts, fill=np.inf)  # a start never reached: no segment
+    pad_stiffs = _stack_padded(stiffs)
     n_periods_arr = np.array(n_periods, dtype=np.int64)
-    noise_length = max((nz.shape[1] for nz in noise), default=0)
-    noise_arr = np.zeros((R, 2, noise_length))
-    for r, nz in enumerate(noise):
-        noise_arr[r, :, :nz.shape[1]] = nz
+    noise_arr = _stack_padded(noise)
     rows = np.zeros((R, row_length(width)))
     n_valid = np.zeros(R, dtype=np.int64)
-    samples = int(n_periods_arr.max(initial=0)) + 1
+    samples = int(n_periods_arr.max()) + 1
     series = np.zeros((R, N_SIGNALS, samples) if keep_timeseries else (0, 0, 0))
     mu = np.array([sc.controller.position_scale for sc, _ in runs])
     run_batch(np.array(dev).reshape(R, 4), np.array(q0).reshape(R, 2),

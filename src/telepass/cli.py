@@ -51,6 +51,10 @@ def _fail(message: str, code: int) -> typer.Exit:
     return typer.Exit(code)
 
 
+def _write_failed(directory: Path | None, exc: OSError) -> typer.Exit:
+    return _fail(f"{directory}: cannot write output: {exc.strerror or exc}", 1)
+
+
 def _formats(formats: list[str] | None) -> tuple[str, ...]:
     chosen = tuple(formats or ["png"])
     for fmt in chosen:
@@ -89,16 +93,17 @@ def run(
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
     metrics = {"scenario": sc.name, "runs": {p: r.metrics for p, r in results.items()}}
+    text = json.dumps(metrics, indent=2) + "\n"
     try:
         for preset, result in results.items():
             target.write(f"timeseries-{preset}.csv", result.to_csv)
             for ext in formats:
                 target.write(f"figure-{preset}.{ext}", result.plot)
-        target.write_text("metrics.json", json.dumps(metrics, indent=2) + "\n")
+        target.write_text("metrics.json", text)
     except OSError as exc:
-        raise _fail(f"{directory}: cannot write output: {exc.strerror or exc}", 1) from None
+        raise _write_failed(directory, exc) from None
     if as_json:
-        sys.stdout.write(json.dumps(metrics, indent=2) + "\n")
+        sys.stdout.write(text)
         return
     _print_runs(sc.name, metrics["runs"], directory)
 
@@ -138,7 +143,7 @@ def reproduce(
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
     except OSError as exc:
-        raise _fail(f"{out}: cannot write output: {exc.strerror or exc}", 1) from None
+        raise _write_failed(out, exc) from None
     table = Table(title="telepass reproduce: Section VI")
     for column in ("figure", "the paper says", "measured", "holds"):
         table.add_column(column)
@@ -184,7 +189,7 @@ def design(
                 target.write(f"design-re-zin.{ext}", lambda p: plot_re_zin(sc, ke, p))
                 target.write(f"design-eta.{ext}", lambda p: plot_eta(sc, p))
         except OSError as exc:
-            raise _fail(f"{out}: cannot write output: {exc.strerror or exc}", 1) from None
+            raise _write_failed(out, exc) from None
     if as_json:
         sys.stdout.write(json.dumps(report, indent=2) + "\n")
         return
@@ -293,7 +298,7 @@ def sweep(
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
     except OSError as exc:
-        raise _fail(f"{directory}: cannot write output: {exc.strerror or exc}", 1) from None
+        raise _write_failed(directory, exc) from None
     except KeyboardInterrupt:
         raise _fail(f"interrupted; finished chunks are kept in {directory}/, run the same "
                     "command again to finish", 130) from None
@@ -354,7 +359,7 @@ def complementarity(
         target.write_text("summary.md", summary)
         target.write_text("complementarity.json", text)
     except OSError as exc:
-        raise _fail(f"{directory}: cannot write output: {exc.strerror or exc}", 1) from None
+        raise _write_failed(directory, exc) from None
     if as_json:
         sys.stdout.write(text)
         return

@@ -28,6 +28,16 @@ SEGMENT_FIELDS = ("contact_episodes", "max_penetration", "free.duration", "free.
                   "free.damper_force_rms", "contact.duration", "contact.damper_energy",
                   "contact.damper_force_rms")
 _N_RUN, _N_SEG = len(RUN_FIELDS), len(SEGMENT_FIELDS)
+# Unit of each metric, by the last part of its (flattened) name.
+UNITS = {"duration": "s", "damper_energy": "J", "damper_force_rms": "N", "max_penetration": "m",
+         "position_tracking_rms": "m", "energy_balance_min": "J", "energy_balance_max": "J",
+         "diverged_at": "s", "start": "s", "end": "s", "stiffness": "N/m",
+         "contact_episodes": "1", "diverged": "1"}
+
+
+def metric_unit(name: str) -> str:
+    """The unit of a flattened metric name such as `segments.1.free.damper_energy`."""
+    return UNITS[name.rsplit(".", 1)[-1]]
 
 
 def row_length(n_segments: int) -> int:

@@ -21,6 +21,8 @@ from telepass.outputs import OutputDir, write_atomically
 MANIFEST = "sweep.json"
 CHUNKS = "chunks"
 FORMAT = "telepass-sweep/1"
+
+
 class SweepStore:
     """Finished chunks of one sweep in `directory`, checked against its manifest."""
 

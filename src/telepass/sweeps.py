@@ -23,7 +23,7 @@ from telepass.executors import DaskExecutor, LocalExecutor
 from telepass.grid import Point, check_axes, check_points, grid_points, parse_spec
 from telepass.kernel import SIGNALS
 from telepass.loading import load_scenario
-from telepass.metrics import flatten, metrics_dict, row_length
+from telepass.metrics import flatten, metric_unit, metrics_dict, row_length
 from telepass.outputs import OutputDir
 from telepass.result import UNITS
 from telepass.scenario import Scenario
@@ -35,10 +35,6 @@ if TYPE_CHECKING:
 Progress = Callable[[int, int], None]  # (runs done, runs in all)
 OUTPUTS = ["sweep.nc", "sweep.csv"]
 MAX_CHUNK = 32
-_UNITS = {"duration": "s", "damper_energy": "J", "damper_force_rms": "N", "max_penetration": "m",
-          "position_tracking_rms": "m", "energy_balance_min": "J", "energy_balance_max": "J",
-          "diverged_at": "s", "start": "s", "end": "s", "stiffness": "N/m",
-          "contact_episodes": "1", "diverged": "1"}
 
 
 def metric_columns(base: Scenario) -> dict[str, type]:
@@ -146,7 +142,7 @@ def sweep(scenario: Scenario | str, grid: dict[str, list[Any] | str],
     merged = run_points(base, points, executor, directory, manifest, keep_timeseries, progress)
     ds = to_dataset(base, axes, presets, merged)
     if directory is not None:
-        write_outputs(directory, ds, axes, presets, merged["values"], base)
+        write_outputs(directory, ds, list(axes), points, merged["values"], base)
     return ds
 
 
@@ -163,7 +159,7 @@ def to_dataset(base: Scenario, axes: dict[str, list[Any]], presets: list[str],
         column = merged["values"][:, j].reshape(shape)
         array = column.astype(bool) if kind is bool else (
             column.astype(np.int64) if kind is int else column)
-        data[name] = xr.Variable(dims, array, attrs={"units": _UNITS[name.rsplit(".", 1)[-1]]})
+        data[name] = xr.Variable(dims, array, attrs={"units": metric_unit(name)})
     if "series" in merged:
         n = merged["series"].shape[-1]
         coords["time"] = np.arange(n) / base.sample_rate
@@ -176,19 +172,19 @@ def to_dataset(base: Scenario, axes: dict[str, list[Any]], presets: list[str],
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
-def write_outputs(directory: Path, ds: xr.Dataset, axes: dict[str, list[Any]],
-                  presets: list[str], values: np.ndarray, base: Scenario) -> None:
-    """`sweep.nc` (the Dataset, NetCDF-4) and `sweep.csv` (one row per run), atomically."""
+def write_outputs(directory: Path, ds: xr.Dataset, keys: list[str], points: list[Point],
+                  values: np.ndarray, base: Scenario) -> None:
+    """`sweep.nc` (the Dataset, NetCDF-4) and `sweep.csv` (one row per point), atomically."""
     out = OutputDir(directory)
     out.write("sweep.nc", lambda p: ds.to_netcdf(p, engine="netcdf4"))
     kinds = metric_columns(base)
-    header = [*axes, "tdpc", *kinds]
+    header = [*keys, "tdpc", *kinds]
 
     def write_csv(path: Path) -> None:
         with path.open("w", newline="", encoding="utf-8") as fh:
             writer = csv.writer(fh)
             writer.writerow(header)
-            for (overrides, preset), row in zip(grid_points(axes, presets), values, strict=True):
+            for (overrides, preset), row in zip(points, values, strict=True):
                 cells = [_cell(v) for v in overrides.values()] + [preset]
                 cells += [_cell(_typed(v, kind)) for v, kind in zip(row, kinds.values(),
                                                                     strict=True)]

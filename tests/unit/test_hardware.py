@@ -5,7 +5,7 @@ import pytest
 
 import telepass
 from telepass.kernel import SIGNALS, run_kernel
-from telepass.simulate import kernel_inputs, plant_substeps
+from telepass.simulate import _setpoint_table, kernel_inputs, plant_substeps
 from telepass.tdpc import resolve
 
 FREE = {"duration": 1.0, "environment.wall_position": -5.0}  # the slave never reaches the wall
@@ -62,8 +62,7 @@ def test_a_stiff_wall_needs_the_refined_plant_step():
     def run(n_sub):
         args = inputs.copy()
         args[-2] = n_sub
-        args[3] = telepass.simulate.__globals__["_setpoint_table"](
-            sc.human.setpoint, sc.sample_rate, sc.n_samples, n_sub)
+        args[3] = _setpoint_table(sc.human.setpoint, sc.sample_rate, sc.n_samples, n_sub)
         out = np.zeros((len(SIGNALS), sc.n_samples + 1))
         return run_kernel(*args, out), out
 

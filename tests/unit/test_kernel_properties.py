@@ -16,12 +16,16 @@ from telepass.scenario import PRESET_NAMES
 
 log_uniform = lambda lo, hi: st.floats(math.log(lo), math.log(hi)).map(math.exp)  # noqa: E731
 
-chains = st.fixed_dictionaries({
+# The ranges: devices, and the gains of the P-F controller (eq. 2).
+DEVICES_AND_GAINS = {
     "master.mass": log_uniform(0.1, 2.0), "slave.mass": log_uniform(0.1, 2.0),
     "master.damping": log_uniform(0.5, 20.0), "slave.damping": log_uniform(0.5, 20.0),
     "controller.kp": log_uniform(1e2, 1e4), "controller.kv": log_uniform(1.0, 100.0),
     "controller.position_scale": st.floats(0.3, 2.0),
     "controller.force_scale": st.floats(0.1, 2.0),
+}
+chains = st.fixed_dictionaries({
+    **DEVICES_AND_GAINS,
     "controller.type": st.sampled_from(["position-force", "position-position"]),
     "environment.segments.0.stiffness": log_uniform(10.0, 1e5),
     "environment.segments.1.stiffness": log_uniform(10.0, 1e5),
@@ -95,13 +99,7 @@ def test_same_scenario_and_seed_give_identical_arrays(chain, hw, preset):
         assert np.array_equal(array, getattr(b, name)), name
 
 
-stable_chains = st.fixed_dictionaries({
-    "master.mass": log_uniform(0.1, 2.0), "slave.mass": log_uniform(0.1, 2.0),
-    "master.damping": log_uniform(0.5, 20.0), "slave.damping": log_uniform(0.5, 20.0),
-    "controller.kp": log_uniform(1e2, 1e4), "controller.kv": log_uniform(1.0, 100.0),
-    "controller.position_scale": st.floats(0.3, 2.0),
-    "controller.force_scale": st.floats(0.1, 2.0),
-})
+stable_chains = st.fixed_dictionaries(DEVICES_AND_GAINS)
 
 
 # `extended` is left out on purpose: see test_damper_location.py, which keeps a chain where
