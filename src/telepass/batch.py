@@ -13,24 +13,26 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from telepass.contact import PRESS_FIELDS
 from telepass.kernel import SIGNALS, run_kernel
-from telepass.metrics import row_length, summarise
+from telepass.metrics import row_length, summarise, summary_parameters
 from telepass.scenario import Scenario
 from telepass.simulate import kernel_inputs
 from telepass.tdpc import resolve
 
 N_SIGNALS = len(SIGNALS)
+N_PRESS_FIELDS = len(PRESS_FIELDS)
 
 
 @njit(cache=True, nogil=True)
 def run_batch(dev, q0, human, sp_tables, sp_index, wall, starts, stiffs, n_segs, G, tdpc,
-              hardware, noise, rates, n_periods, n_sub, velocity, mu, rows, n_valid, series):
+              hardware, noise, rates, n_periods, n_sub, velocity, summary, rows, n_valid, series):
     """Run r = 0 .. R-1 with the r-th row of every per-run array; metrics into `rows[r]`.
 
     `sp_tables[sp_index[r]]` is run r's set-point table; segment arrays are padded to the
     longest schedule (`n_segs[r]` entries are used); `noise[r]` is (2, 0) when no run of the
-    batch is noisy, else padded with zeros. `series` is (R, signals, samples) to keep the time
-    series, or (0, 0, 0) not to.
+    batch is noisy, else padded with zeros; `summary[r]` = `summary_parameters`. `series` is
+    (R, signals, samples) to keep the time series, or (0, 0, 0) not to.
     """
     keep = series.shape[0] > 0
     for r in range(dev.shape[0]):
@@ -40,7 +42,8 @@ def run_batch(dev, q0, human, sp_tables, sp_index, wall, starts, stiffs, n_segs,
         n_valid[r] = run_kernel(dev[r], q0[r], human[r], sp_tables[sp_index[r]], wall[r],
                                 seg_starts, stiffs[r, :n_segs[r]], G[r], tdpc[r], hardware[r],
                                 noise[r], rates[r], n, n_sub[r], velocity[r], out)
-        summarise(out, n_valid[r], n + 1, rates[r], wall[r, 0], seg_starts, mu[r], rows[r])
+        presses = np.empty(((n + 1) // 2 + 1, N_PRESS_FIELDS))  # press_capacity(n + 1)
+        summarise(out, n_valid[r], n + 1, seg_starts, summary[r], rows[r], presses)
         if keep:
             series[r, :, :n_valid[r]] = out[:, :n_valid[r]]
             series[r, :, n_valid[r]:] = np.nan  # after a divergence: no data, not zeros
@@ -82,13 +85,13 @@ def run_scenarios(runs: list[tuple[Scenario, str | None]],
     n_valid = np.zeros(R, dtype=np.int64)
     samples = int(n_periods_arr.max()) + 1
     series = np.zeros((R, N_SIGNALS, samples) if keep_timeseries else (0, 0, 0))
-    mu = np.array([sc.controller.position_scale for sc, _ in runs])
+    summary = np.array([summary_parameters(sc) for sc, _ in runs])
     run_batch(np.array(dev).reshape(R, 4), np.array(q0).reshape(R, 2),
               np.array(human).reshape(R, 2), sp_tables, sp_index,
               np.array(wall).reshape(R, 2), pad_starts, pad_stiffs, n_segs,
               np.array(G).reshape(R, 2, 6), np.array(tdpc).reshape(R, -1),
               np.array(hardware).reshape(R, 3), noise_arr, np.array(rates, dtype=np.float64),
               n_periods_arr,
-              np.array(n_sub, dtype=np.int64), np.array(velocity, dtype=np.int64), mu, rows,
+              np.array(n_sub, dtype=np.int64), np.array(velocity, dtype=np.int64), summary, rows,
               n_valid, series)
     return BatchResult(rows=rows, n_valid=n_valid, series=series if keep_timeseries else None)

@@ -41,8 +41,8 @@ FormatOption = Annotated[list[str] | None, typer.Option(
 
 
 def _console() -> Console:
-    """stdout console, at least 110 columns wide so tables are not truncated in pipes/logs."""
-    return Console(width=max(Console().width, 110))
+    """stdout console, at least 120 columns wide so tables are not truncated in pipes/logs."""
+    return Console(width=max(Console().width, 120))
 
 
 def _fail(message: str, code: int) -> typer.Exit:
@@ -108,21 +108,28 @@ def run(
     _print_runs(sc.name, metrics["runs"], directory)
 
 
+def _number(value: float | None, fmt: str) -> str:
+    return "-" if value is None else format(value, fmt)
+
+
 def _print_runs(name: str, runs: dict[str, dict], directory: Path) -> None:
     table = Table(title=f"telepass run: {name}", box=box.SIMPLE,
-                  caption="episodes and free-space damper RMS force per segment (a / b)")
-    for column in ("preset", "episodes", "free RMS [N]", "damper [J]", "H min [J]",
-                   "H max [J]", "diverged"):
+                  caption="per segment (a / b): contact verdict (rebounds), and in free space "
+                          "the RMS error of the force felt against lam*F_e and the damper's "
+                          "share of that force")
+    for column in ("preset", "contact", "force error [N]", "damper share", "damper [J]",
+                   "H min..max [J]", "diverged"):
         table.add_column(column, no_wrap=True, justify="left" if column == "preset" else "right")
     for preset, m in runs.items():
         segs = m["segments"]
         table.add_row(
             preset,
-            " / ".join(str(s["contact_episodes"]) for s in segs),
-            " / ".join(f"{s['free']['damper_force_rms']:.3f}" for s in segs),
-            f"{m['damper_energy']:.4f}",
-            f"{m['energy_balance_min']:.4f}",
-            f"{m['energy_balance_max']:.4f}",
+            " / ".join(s["verdict"] + (f" ({s['rebounds']})" if s["rebounds"] else "")
+                       for s in segs),
+            " / ".join(_number(s["free"]["force_tracking_rms"], ".3f") for s in segs),
+            " / ".join(_number(s["free"]["damper_share"], ".1%") for s in segs),
+            _number(m["damper_energy"], ".4f"),
+            f"{_number(m['energy_balance_min'], '.3f')}..{_number(m['energy_balance_max'], '.3f')}",
             f"yes, at {m['diverged_at']:.3f} s" if m["diverged"] else "no",
         )
     console = _console()

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from telepass.contact import segment_verdicts
 from telepass.loading import load_scenario
 from telepass.result import Result
 from telepass.simulate import simulate
@@ -35,7 +36,7 @@ def hardware_markdown(runs: dict[str, dict[str, Result]]) -> list[str]:
     lines = ["", "## Sensor and actuator non-idealities (not in the paper)", "",
              "The paper scenario with one non-ideality at a time. Damper energy over the whole "
              "run; damper RMS force in free space, segment 1; the range of the balance H.", "",
-             "| condition | preset | damper energy [J] | free-space RMS [N] | episodes | "
+             "| condition | preset | damper energy [J] | free-space RMS [N] | contact verdicts | "
              "H min .. max [J] | diverged |", "|---|---|---|---|---|---|---|"]
     for name, by_preset in runs.items():
         for preset, r in by_preset.items():
@@ -43,7 +44,7 @@ def hardware_markdown(runs: dict[str, dict[str, Result]]) -> list[str]:
             lines.append(
                 f"| {name} | {preset} | {m['damper_energy']:.4f} | "
                 f"{m['segments'][0]['free']['damper_force_rms']:.3f} | "
-                f"{' / '.join(str(s['contact_episodes']) for s in m['segments'])} | "
+                f"{segment_verdicts(m)} | "
                 f"{m['energy_balance_min']:.3f} .. {m['energy_balance_max']:.3f} | "
                 f"{'yes' if m['diverged'] else 'no'} |")
     ideal, coarse = runs["ideal"]["extended"], runs["encoder 0.1 mm"]["extended"]
@@ -56,7 +57,6 @@ def hardware_markdown(runs: dict[str, dict[str, Result]]) -> list[str]:
     lines.append(
         f"A 0.2 N force bias makes the `extended` balance build up to "
         f"{biased['energy_balance_max']:.3f} J (ideal: {ideal.metrics['energy_balance_max']:.3f}"
-        f" J); contact episodes per segment "
-        f"{' / '.join(str(s['contact_episodes']) for s in biased['segments'])} (ideal: "
-        f"{' / '.join(str(s['contact_episodes']) for s in ideal.metrics['segments'])}).")
+        f" J); contact verdicts per segment {segment_verdicts(biased)} (ideal: "
+        f"{segment_verdicts(ideal.metrics)}).")
     return lines

@@ -1,13 +1,23 @@
-"""Metrics of one run: contact episodes and damper activity per stiffness segment.
+"""Metrics of one run: contact verdicts, damper activity and transparency per segment and phase.
 
-A sample is in contact when q_s < wall_position. A contact episode starts at each sample
-where the slave goes from free space into the wall: a stable contact is one episode, a
-bouncing slave several. The dampers' energy in period k is -F_pas(k) (q_m(k+1) - q_m(k))
-- F_pas_s(k) (q_s(k+1) - q_s(k)): the work the held damper forces took out of the devices
-(the integral of d v^2); the damper force RMS is that of sqrt(F_pas^2 + F_pas_s^2).
+A sample is in contact when q_s < wall_position; presses, rebounds and verdicts are defined
+in `telepass.contact`. `contact_episodes` stays the raw count of entries into the wall. Per
+segment and phase (free space, contact):
 
-`summarise` is compiled so a batched sweep computes the same numbers next to the kernel, without
-keeping time series; `metrics_dict` turns its row into the `metrics.json` RUN dict.
+- damper energy: in period k, -F_pas(k) (q_m(k+1) - q_m(k)) - F_pas_s(k) (q_s(k+1) - q_s(k)),
+  the work the held damper forces took out of the devices (the integral of d v^2); damper
+  force RMS: that of sqrt(F_pas^2 + F_pas_s^2);
+- transparency against the ideal of eq. (13): position tracking error mu q_m - q_s (RMS),
+  force tracking error of the force felt by the operator, -F_h, against lam F_e (RMS), and the
+  damper's share of the force felt, RMS(F_pas) / RMS(F_h) (the master damper acts on the
+  operator's hand; null when no force is felt);
+- in contact, the stiffness the operator feels, -(slope of -F_h against q_m) by least squares
+  over the segment's contact samples, beside the wall's scaled stiffness mu lam K_e that an
+  ideal chain would display (eq. 13).
+
+`summarise` is compiled so a batched sweep computes the same numbers next to the kernel,
+without keeping time series; `metrics_dict` turns its row (and the press table) into the
+`metrics.json` RUN dict, with null for undefined or non-finite values.
 """
 
 from __future__ import annotations
@@ -18,21 +28,46 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from telepass.kernel import F_PAS, F_PAS_S, H_ROW, Q_M, Q_S
+from telepass.contact import (
+    DIVERGED,
+    P_LAST_SEG,
+    P_MAX_REBOUND,
+    P_REBOUNDS,
+    P_SEG,
+    P_VERDICT,
+    PRESS_FIELDS,
+    VERDICTS,
+    contact_parameters,
+    press_table,
+    slope,
+)
+from telepass.kernel import F_E, F_H, F_PAS, F_PAS_S, H_ROW, Q_M, Q_S
 from telepass.scenario import Scenario
 
 # Row layout: the whole-run figures, then SEGMENT_FIELDS for each segment.
 RUN_FIELDS = ("energy_balance_min", "energy_balance_max", "damper_energy",
               "position_tracking_rms", "diverged", "diverged_at")
-SEGMENT_FIELDS = ("contact_episodes", "max_penetration", "free.duration", "free.damper_energy",
-                  "free.damper_force_rms", "contact.duration", "contact.damper_energy",
-                  "contact.damper_force_rms")
-_N_RUN, _N_SEG = len(RUN_FIELDS), len(SEGMENT_FIELDS)
+PHASE_FIELDS = ("duration", "damper_energy", "damper_force_rms", "position_tracking_rms",
+                "felt_force_rms", "force_tracking_rms", "damper_share")
+SEGMENT_FIELDS = ("verdict", "press_count", "rebounds", "max_rebound", "contact_episodes",
+                  "max_penetration", *(f"free.{f}" for f in PHASE_FIELDS),
+                  *(f"contact.{f}" for f in PHASE_FIELDS), "contact.felt_stiffness")
+_N_RUN, _N_SEG, _N_PHASE = len(RUN_FIELDS), len(SEGMENT_FIELDS), len(PHASE_FIELDS)
+(S_VERDICT, S_PRESSES, S_REBOUNDS, S_MAX_REBOUND, S_EPISODES, S_PENETRATION) = range(6)
+S_PHASE = 6  # free-space fields start here, contact fields _N_PHASE later
+S_STIFFNESS = S_PHASE + 2 * _N_PHASE
+# Fields whose NaN means "undefined here", not an overflow.
+OPTIONAL = {"diverged_at", "damper_share", "felt_stiffness", "rebound_ratio",
+            "scaled_wall_stiffness"}
 # Unit of each metric, by the last part of its (flattened) name.
 UNITS = {"duration": "s", "damper_energy": "J", "damper_force_rms": "N", "max_penetration": "m",
-         "position_tracking_rms": "m", "energy_balance_min": "J", "energy_balance_max": "J",
-         "diverged_at": "s", "start": "s", "end": "s", "stiffness": "N/m",
-         "contact_episodes": "1", "diverged": "1"}
+         "position_tracking_rms": "m", "force_tracking_rms": "N", "damper_share": "1",
+         "felt_force_rms": "N", "felt_stiffness": "N/m", "scaled_wall_stiffness": "N/m",
+         "rebound_ratio": "1", "peak_penetration": "m", "energy_balance_min": "J",
+         "energy_balance_max": "J", "diverged_at": "s", "start": "s", "end": "s",
+         "stiffness": "N/m", "contact_episodes": "1", "diverged": "1", "verdict": "1",
+         "press_count": "1", "rebounds": "1", "max_rebound": "m", "non_finite": "1"}
+INTEGER_FIELDS = ("press_count", "rebounds", "contact_episodes")
 
 
 def metric_unit(name: str) -> str:
@@ -44,16 +79,37 @@ def row_length(n_segments: int) -> int:
     return _N_RUN + _N_SEG * n_segments
 
 
+def press_capacity(n_samples: int) -> int:
+    """Rows a press table needs for a run of `n_samples` samples."""
+    return n_samples // 2 + 1
+
+
+def summary_parameters(scenario: Scenario) -> np.ndarray:
+    """(sample_rate, q_w, mu, lam, *`telepass.contact.contact_parameters`) of a scenario."""
+    c = scenario.controller
+    return np.concatenate([[float(scenario.sample_rate), scenario.environment.wall_position,
+                            c.position_scale, c.force_scale], contact_parameters(scenario)])
+
+
 @njit(cache=True, nogil=True)
-def summarise(out, n_valid, n_total, sample_rate, q_w, starts, mu, row):
-    """Fill `row` (see RUN_FIELDS / SEGMENT_FIELDS) from the kernel's `out[:, :n_valid]`."""
+def summarise(out, n_valid, n_total, starts, params, row, presses):
+    """Fill `row` (RUN_FIELDS, SEGMENT_FIELDS) and `presses` from `out[:, :n_valid]`.
+
+    `params` = `summary_parameters`; `presses` has `press_capacity(n_valid)` rows or more.
+    Returns the number of presses.
+    """
+    sample_rate, q_w, mu, lam = params[0], params[1], params[2], params[3]
     n_seg = starts.shape[0]
+    diverged = n_valid < n_total
     row[:] = 0.0
+    n_press = press_table(out[Q_S], out[Q_M], out[F_H], n_valid, diverged, sample_rate, q_w,
+                          starts, params[4:], presses)
+    # per segment and phase: sums of F_pas^2, |F_pas|^2 (master), F_h^2, e_q^2, e_F^2, count
+    sums = np.zeros((n_seg, 2, 6))
+    fit = np.zeros((n_seg, 6))  # x0, n, sx, sy, sxx, sxy of -F_h on q_m in contact
     H_min, H_max = math.inf, -math.inf
     err2, n_free = 0.0, 0
     seg = 0
-    force2 = np.zeros((n_seg, 2))  # sum of F_pas^2 in free space / contact, per segment
-    count = np.zeros((n_seg, 2))
     was_in_contact = False
     for k in range(n_valid):
         t = k / sample_rate
@@ -68,40 +124,89 @@ def summarise(out, n_valid, n_total, sample_rate, q_w, starts, mu, row):
             energy = (-F_pas * (out[Q_M, k + 1] - out[Q_M, k])
                       - F_pas_s * (out[Q_S, k + 1] - out[Q_S, k]))
         phase = 1 if in_contact else 0
+        e_q = mu * out[Q_M, k] - q_s
+        felt = -out[F_H, k]
+        e_F = felt - lam * out[F_E, k]
         if in_contact:
             if k == 0 or not was_in_contact:
-                row[base] += 1.0
-            row[base + 1] = max(row[base + 1], q_w - q_s)
+                row[base + S_EPISODES] += 1.0
+            row[base + S_PENETRATION] = max(row[base + S_PENETRATION], q_w - q_s)
+            f = fit[seg]
+            if f[1] == 0.0:
+                f[0] = out[Q_M, k]
+            x = out[Q_M, k] - f[0]
+            f[1] += 1.0
+            f[2] += x
+            f[3] += felt
+            f[4] += x * x
+            f[5] += x * felt
         else:
-            e = mu * out[Q_M, k] - q_s
-            err2 += e * e
+            err2 += e_q * e_q
             n_free += 1
-        row[base + 3 + 3 * phase] += energy
-        force2[seg, phase] += F_pas * F_pas + F_pas_s * F_pas_s
-        count[seg, phase] += 1.0
+        row[base + S_PHASE + _N_PHASE * phase + 1] += energy
+        s = sums[seg, phase]
+        s[0] += F_pas * F_pas + F_pas_s * F_pas_s
+        s[1] += F_pas * F_pas
+        s[2] += felt * felt
+        s[3] += e_q * e_q
+        s[4] += e_F * e_F
+        s[5] += 1.0
         row[2] += energy
         H_min = min(H_min, out[H_ROW, k])
         H_max = max(H_max, out[H_ROW, k])
         was_in_contact = in_contact
-    for s in range(n_seg):
-        base = _N_RUN + _N_SEG * s
+    for i in range(n_press):
+        p = presses[i]
+        for j in range(int(p[P_SEG]), int(p[P_LAST_SEG]) + 1):
+            base = _N_RUN + _N_SEG * j
+            row[base + S_VERDICT] = max(row[base + S_VERDICT], p[P_VERDICT])
+            row[base + S_PRESSES] += 1.0
+            row[base + S_REBOUNDS] += p[P_REBOUNDS]
+            row[base + S_MAX_REBOUND] = max(row[base + S_MAX_REBOUND], p[P_MAX_REBOUND])
+    for i in range(n_seg):
+        base = _N_RUN + _N_SEG * i
+        if diverged and (i + 1 == n_seg or starts[i + 1] * sample_rate > n_valid):
+            row[base + S_VERDICT] = DIVERGED  # the run diverged in this segment or before it
         for phase in range(2):
-            row[base + 2 + 3 * phase] = count[s, phase] / sample_rate
-            if count[s, phase] > 0:
-                row[base + 4 + 3 * phase] = math.sqrt(force2[s, phase] / count[s, phase])
+            s = sums[i, phase]
+            at = base + S_PHASE + _N_PHASE * phase
+            row[at] = s[5] / sample_rate
+            if s[5] > 0:
+                row[at + 2] = math.sqrt(s[0] / s[5])
+                row[at + 3] = math.sqrt(s[3] / s[5])
+                row[at + 4] = math.sqrt(s[2] / s[5])
+                row[at + 5] = math.sqrt(s[4] / s[5])
+            row[at + 6] = math.sqrt(s[1] / s[2]) if s[2] > 0 else math.nan
+        f = fit[i]
+        row[base + S_STIFFNESS] = -slope(f[1], f[2], f[3], f[4], f[5])
     row[0] = H_min if n_valid else 0.0
     row[1] = H_max if n_valid else 0.0
     row[3] = math.sqrt(err2 / n_free) if n_free else 0.0
-    row[4] = 1.0 if n_valid < n_total else 0.0
-    row[5] = n_valid / sample_rate if n_valid < n_total else math.nan
+    row[4] = 1.0 if diverged else 0.0
+    row[5] = n_valid / sample_rate if diverged else math.nan
+    return n_press
 
 
-def metrics_dict(row: np.ndarray, scenario: Scenario) -> dict[str, Any]:
-    """The `metrics.json` RUN dict (see the README) from a `summarise` row."""
-    run = dict(zip(RUN_FIELDS, row[:_N_RUN].tolist(), strict=True))
+def _clean(value: float, field: str, flags: list[str]) -> float | None:
+    """A finite value, or None (an undefined optional field, or flagged as non-finite)."""
+    if math.isfinite(value):
+        return value
+    if not (field in OPTIONAL and math.isnan(value)):
+        flags.append(field)
+    return None
+
+
+def metrics_dict(row: np.ndarray, scenario: Scenario,
+                 presses: np.ndarray | None = None) -> dict[str, Any]:
+    """The `metrics.json` RUN dict (see the README) from a `summarise` row and press table.
+
+    Without `presses` (as in a sweep) the segments carry no `presses` list.
+    """
+    flags: list[str] = []
+    run: dict[str, Any] = {name: _clean(v, name, flags)
+                           for name, v in zip(RUN_FIELDS, row[:_N_RUN].tolist(), strict=True)}
     run["diverged"] = bool(run["diverged"])
-    run["diverged_at"] = run["diverged_at"] if run["diverged"] else None
-    env = scenario.environment
+    env, c = scenario.environment, scenario.controller
     ends = [seg.start for seg in env.segments[1:]] + [scenario.duration]
     segments = []
     for i, (seg, end) in enumerate(zip(env.segments, ends, strict=True)):
@@ -110,20 +215,45 @@ def metrics_dict(row: np.ndarray, scenario: Scenario) -> dict[str, Any]:
                                  "stiffness": seg.stiffness}
         for name, value in zip(SEGMENT_FIELDS, values, strict=True):
             phase, _, field = name.rpartition(".")
-            (entry.setdefault(phase, {}) if phase else entry)[field] = value
-        entry["contact_episodes"] = int(entry["contact_episodes"])
+            (entry.setdefault(phase, {}) if phase else entry)[field] = _clean(value, field, flags)
+        entry["verdict"] = VERDICTS[int(values[S_VERDICT])]
+        for field in INTEGER_FIELDS:
+            entry[field] = int(entry[field])
+        entry["contact"]["scaled_wall_stiffness"] = (c.position_scale * c.force_scale
+                                                     * seg.stiffness)
+        if presses is not None:
+            entry["presses"] = [_press_dict(p, scenario.sample_rate, flags)
+                                for p in presses if p[P_SEG] <= i <= p[P_LAST_SEG]]
         segments.append(entry)
-    return {"segments": segments, **run}
+    return {"segments": segments, **run, "non_finite": bool(flags)}
+
+
+def _press_dict(p: np.ndarray, sample_rate: float, flags: list[str]) -> dict[str, Any]:
+    values = dict(zip(PRESS_FIELDS, p.tolist(), strict=True))
+    return {"start": values["start"] / sample_rate, "end": values["end"] / sample_rate,
+            "verdict": VERDICTS[int(values["verdict"])], "rebounds": int(values["rebounds"]),
+            "max_rebound": _clean(values["max_rebound"], "max_rebound", flags),
+            "rebound_ratio": _clean(values["rebound_ratio"], "rebound_ratio", flags),
+            "peak_penetration": _clean(values["peak_penetration"], "peak_penetration", flags),
+            "contact_episodes": int(values["contact_episodes"]),
+            "felt_stiffness": _clean(values["felt_stiffness"], "felt_stiffness", flags)}
+
+
+def run_summary(scenario: Scenario, out: np.ndarray, n_valid: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The `summarise` row and press table of one kernel output (`out` of `run_kernel`)."""
+    row = np.empty(row_length(len(scenario.environment.segments)))
+    presses = np.empty((press_capacity(n_valid), len(PRESS_FIELDS)))
+    n = summarise(out, n_valid, out.shape[1],
+                  np.array([seg.start for seg in scenario.environment.segments]),
+                  summary_parameters(scenario), row, presses)
+    return row, presses[:n]
 
 
 def kernel_metrics(scenario: Scenario, out: np.ndarray, n_valid: int) -> dict[str, Any]:
-    """Metrics of one kernel output (`out` as filled by `run_kernel`)."""
-    row = np.empty(row_length(len(scenario.environment.segments)))
-    summarise(out, n_valid, out.shape[1], float(scenario.sample_rate),
-              scenario.environment.wall_position,
-              np.array([seg.start for seg in scenario.environment.segments]),
-              scenario.controller.position_scale, row)
-    return metrics_dict(row, scenario)
+    """Metrics of one kernel output, with each segment's presses."""
+    row, presses = run_summary(scenario, out, n_valid)
+    return metrics_dict(row, scenario, presses)
 
 
 def flatten(metrics: dict[str, Any], prefix: str = "") -> dict[str, Any]:

@@ -10,6 +10,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from telepass.contact import is_unstable, segment_verdicts
 from telepass.hardware_effects import hardware_markdown, hardware_runs
 from telepass.loading import load_scenario
 from telepass.outputs import OutputDir
@@ -21,7 +22,6 @@ FIGURE_PRESETS = {"fig4": "none", "fig5": "standard", "fig6": "extended-full", "
 FIG3_BALANCES = {"standard": "eq. (8), no device dynamics",
                  "extended-full": "eq. (9): full compensation of the device dynamics",
                  "extended": "partial compensation (preset 'extended')"}
-BOUNCE_EPISODES = 3  # "the slave bounces": at least this many contact episodes in a segment
 QUIET_FRACTION = 0.10  # extended's free-space damper RMS at most this fraction of standard's
 NEAR_ZERO_FRACTION = 0.10  # partial balance stays within this fraction of the full build-up
 
@@ -70,24 +70,26 @@ def fig3_claims(runs: dict[str, Result]) -> list[Claim]:
 
 
 def section6_claims(runs: dict[str, Result]) -> list[Claim]:
-    none, std, full, ext = (_segments(runs[f]) for f in ("fig4", "fig5", "fig6", "fig7"))
+    metrics = {fig: r.metrics for fig, r in runs.items()}
+    none, std, full, ext = (metrics[f]["segments"] for f in ("fig4", "fig5", "fig6", "fig7"))
     std_rms = std[0]["free"]["damper_force_rms"]
     ext_rms = ext[0]["free"]["damper_force_rms"]
     e_std, e_ext = std[0]["contact"]["damper_energy"], ext[0]["contact"]["damper_energy"]
-    full_m = runs["fig6"].metrics
+    full_m = metrics["fig6"]
 
-    def episodes(segs: list[dict]) -> str:
-        return " / ".join(str(s["contact_episodes"]) for s in segs)
+    def steady(segs: list[dict]) -> bool:
+        return not any(is_unstable(s["verdict"]) for s in segs)
+
+    def verdicts(fig: str) -> tuple[str, str]:
+        return "contact verdict per segment", segment_verdicts(metrics[fig])
 
     return [
         Claim("Fig. 4", "without TDPC the first contact (450 N/m) is stable",
-              "contact episodes per segment", episodes(none), none[0]["contact_episodes"] == 1),
+              *verdicts("fig4"), not is_unstable(none[0]["verdict"])),
         Claim("Fig. 4", "without TDPC the slave bounces on the 2000 N/m wall",
-              "contact episodes per segment", episodes(none),
-              none[1]["contact_episodes"] >= BOUNCE_EPISODES),
-        Claim("Fig. 5", "standard TDPC: the slave does not bounce",
-              "contact episodes per segment", episodes(std),
-              all(s["contact_episodes"] == 1 for s in std)),
+              *verdicts("fig4"), none[1]["verdict"] == "bouncing"),
+        Claim("Fig. 5", "standard TDPC: the slave does not bounce", *verdicts("fig5"),
+              steady(std)),
         Claim("Fig. 5", "standard TDPC: the damper is highly active in free space",
               "free-space damper RMS force, segment 1", f"{std_rms:.3f} N", std_rms >= 0.5),
         Claim("Fig. 6", "full compensation: the balance never goes negative",
@@ -97,11 +99,9 @@ def section6_claims(runs: dict[str, Result]) -> list[Claim]:
               "damper energy (extended-full)", f"{full_m['damper_energy']:.4f} J",
               full_m["damper_energy"] == 0.0),
         Claim("Fig. 6", "full compensation: the slave bounces on the 2000 N/m wall",
-              "contact episodes per segment", episodes(full),
-              full[1]["contact_episodes"] >= BOUNCE_EPISODES),
-        Claim("Fig. 7", "extended TDPC: the slave does not bounce",
-              "contact episodes per segment", episodes(ext),
-              all(s["contact_episodes"] == 1 for s in ext)),
+              *verdicts("fig6"), full[1]["verdict"] == "bouncing"),
+        Claim("Fig. 7", "extended TDPC: the slave does not bounce", *verdicts("fig7"),
+              steady(ext)),
         Claim("Fig. 7", "extended TDPC stays quiet in free space",
               f"free-space damper RMS, segment 1, vs {QUIET_FRACTION:.0%} of standard's",
               f"{ext_rms:.3f} N vs {QUIET_FRACTION * std_rms:.3f} N",
@@ -110,6 +110,41 @@ def section6_claims(runs: dict[str, Result]) -> list[Claim]:
               "damper energy in contact, segment 1 (extended vs standard)",
               f"{e_ext:.4f} J vs {e_std:.4f} J", e_ext < e_std),
     ]
+
+
+def transparency_markdown(runs: dict[str, Result]) -> list[str]:
+    """The transparency cost of each preset: what the operator feels against eq. (13)."""
+    lines = ["", "## Transparency cost of each preset", "",
+             "Against the ideal chain of eq. (13): force felt by the operator -F_h against "
+             "lam F_e, the damper's share of the force felt, position error mu q_m - q_s, and "
+             "in contact the stiffness felt against the wall's scaled stiffness mu lam K_e "
+             "(both segments: 450 N/m / 2000 N/m).", "",
+             "| figure | preset | free: force error RMS [N] | free: damper share | "
+             "free: position error RMS [mm] | contact: force error RMS [N] | "
+             "contact: damper share | felt / scaled stiffness [N/m] |",
+             "|---|---|---|---|---|---|---|---|"]
+
+    def both(segs: list[dict], phase: str, field: str, fmt: str, scale: float = 1.0) -> str:
+        return " / ".join("-" if s[phase][field] is None else format(s[phase][field] * scale, fmt)
+                          for s in segs)
+
+    for fig, r in runs.items():
+        segs = r.metrics["segments"]
+        stiffness = " / ".join(
+            ("-" if s["contact"]["felt_stiffness"] is None
+             else f"{s['contact']['felt_stiffness']:.0f}")
+            + f" vs {s['contact']['scaled_wall_stiffness']:.0f}" for s in segs)
+        lines.append(
+            f"| {fig} | {r.tdpc.preset} | {both(segs, 'free', 'force_tracking_rms', '.3f')} | "
+            f"{both(segs, 'free', 'damper_share', '.1%')} | "
+            f"{both(segs, 'free', 'position_tracking_rms', '.2f', 1e3)} | "
+            f"{both(segs, 'contact', 'force_tracking_rms', '.3f')} | "
+            f"{both(segs, 'contact', 'damper_share', '.1%')} | {stiffness} |")
+    lines += ["", "The felt stiffness is the least-squares slope of the force felt against the "
+              "master position over each segment's contact samples; it includes the master's "
+              "inertia and friction, which the operator feels too, and means little where the "
+              "contact bounces."]
+    return lines
 
 
 def summary_markdown(claims: list[Claim], extra: list[str] | None = None) -> str:
@@ -149,5 +184,6 @@ def reproduce(out: Path, formats: tuple[str, ...] = ("png",)) -> list[Claim]:
                "hardware": {name: {p: r.metrics for p, r in by_preset.items()}
                             for name, by_preset in hardware.items()}}
     directory.write_text("metrics.json", json.dumps(metrics, indent=2) + "\n")
-    directory.write_text("summary.md", summary_markdown(claims, hardware_markdown(hardware)))
+    directory.write_text("summary.md", summary_markdown(
+        claims, transparency_markdown(runs) + hardware_markdown(hardware)))
     return claims

@@ -122,6 +122,15 @@ class Integrator(_Strict):
     substeps: int = Field(default=2, ge=1, le=10_000)
 
 
+class Contact(_Strict):
+    """How presses, rebounds and contact verdicts are found (`telepass.contact`)."""
+
+    press_gap: Positive | None = None  # s; None: 4 periods of the slave's position loop
+    rebound_fraction: Annotated[float, Field(ge=0, lt=1)] = 0.05  # of the press's peak
+    rebound_floor: NonNegative = 1e-6  # m
+    decay_ratio: Annotated[float, Field(gt=0)] = 0.9  # successive heights at least this: bouncing
+
+
 MAX_SAMPLES = 100_000_000
 
 
@@ -139,6 +148,7 @@ class Scenario(_Strict):
     sensors: Sensors = Sensors()
     actuators: Actuators = Actuators()
     integrator: Integrator = Integrator()
+    contact: Contact = Contact()
     seed: int = Field(default=0, ge=0, lt=2**63)  # of the sensor noise: same seed, same run
 
     @model_validator(mode="after")

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from telepass.batch import N_SIGNALS, run_scenarios
+from telepass.contact import VERDICTS
 from telepass.errors import ScenarioError
 from telepass.executors import DaskExecutor, LocalExecutor
 from telepass.grid import Point, check_axes, check_points, grid_points, parse_spec
@@ -38,9 +39,9 @@ MAX_CHUNK = 32
 
 
 def metric_columns(base: Scenario) -> dict[str, type]:
-    """Flattened metric names of a run of `base`, with their types (bool, int or float)."""
+    """Flattened metric names of a run of `base`, with their types (bool, int, float or str)."""
     zero = metrics_dict(np.zeros(row_length(len(base.environment.segments))), base)
-    return {name: type(value) if isinstance(value, bool | int) else float
+    return {name: type(value) if isinstance(value, bool | int | str) else float
             for name, value in flatten(zero).items()}
 
 
@@ -66,7 +67,7 @@ def run_chunk(task: ChunkTask) -> tuple[int, dict[str, np.ndarray]]:
     values = np.empty((len(scenarios), len(task.columns)))
     for r, (sc, _) in enumerate(scenarios):
         flat = flatten(metrics_dict(batch.rows[r], sc))
-        values[r] = [math.nan if flat[c] is None else float(flat[c]) for c in task.columns]
+        values[r] = [encode(flat[c]) for c in task.columns]
     arrays = {"values": values}
     if batch.series is not None:
         arrays["series"] = batch.series
@@ -157,8 +158,11 @@ def to_dataset(base: Scenario, axes: dict[str, list[Any]], presets: list[str],
     data = {}
     for j, (name, kind) in enumerate(metric_columns(base).items()):
         column = merged["values"][:, j].reshape(shape)
-        array = column.astype(bool) if kind is bool else (
-            column.astype(np.int64) if kind is int else column)
+        if kind is str:
+            array = np.array(VERDICTS)[column.astype(np.int64)]
+        else:
+            array = column.astype(bool) if kind is bool else (
+                column.astype(np.int64) if kind is int else column)
         data[name] = xr.Variable(dims, array, attrs={"units": metric_unit(name)})
     if "series" in merged:
         n = merged["series"].shape[-1]
@@ -193,10 +197,18 @@ def write_outputs(directory: Path, ds: xr.Dataset, keys: list[str], points: list
     out.write("sweep.csv", write_csv)
 
 
+def encode(value: Any) -> float:
+    """A metric as a float of the values table: verdicts by index, None as NaN."""
+    if value is None:
+        return math.nan
+    return float(VERDICTS.index(value)) if isinstance(value, str) else float(value)
+
+
 def _typed(value: float, kind: type) -> Any:
+    """The inverse of `encode` for a column of type `kind`."""
     if math.isnan(value):
         return None
-    return kind(value)
+    return VERDICTS[int(value)] if kind is str else kind(value)
 
 
 def _cell(value: Any) -> str:

@@ -2,12 +2,14 @@
 
 Expected numbers: the guaranteed stiffness 505.67 N/m is the BEP root for mu*lam = 0.375
 (tests/evals/test_design.py); the paper's Fig. 4 (no TDPC) is stable on 450 N/m and bounces on
-2000 N/m.
+2000 N/m; the verdicts are checked against the linearised chain in contact.
 """
 
 import pytest
+from tests.linear_contact import check_map_against_linear_model
 
 from telepass.complementarity import complementarity, summary_markdown
+from telepass.loading import load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -38,13 +40,10 @@ def test_extended_stays_nearly_quiet_inside_the_guarantee(report):
         assert e["presets"]["extended"]["damper_energy"] < e["presets"]["standard"]["damper_energy"]
 
 
-def test_no_tdpc_stability_gets_worse_with_stiffness_and_mu_lambda(report):
-    stable = report["map"]["none_stable"]
-    for row in stable:  # along K_e: once unstable, stays unstable
-        first_bad = row.index(False) if False in row else len(row)
-        assert all(not s for s in row[first_bad:])
-    for upper, lower in zip(stable[1:], stable[:-1], strict=True):  # along mu*lam
-        assert all(lo or not up for up, lo in zip(upper, lower, strict=True))
+def test_verdicts_agree_with_the_linearised_contact(report):
+    # a growing mode of the gripped chain in contact must bounce (tests/linear_contact.py)
+    growing = check_map_against_linear_model(load_scenario("paper"), report)
+    assert growing > 100  # the map reaches well into the unstable region
 
 
 def test_summary_reports_the_measured_numbers(report):

@@ -36,7 +36,8 @@ def test_run_json_prints_metrics_json(tmp_path):
     run = printed["runs"]["extended"]
     assert set(run) >= {"segments", "energy_balance_min", "energy_balance_max",
                         "damper_energy", "position_tracking_rms", "diverged"}
-    assert set(run["segments"][0]) == {"start", "end", "stiffness", "contact_episodes",
+    assert set(run["segments"][0]) == {"start", "end", "stiffness", "verdict", "press_count",
+                                       "presses", "rebounds", "max_rebound", "contact_episodes",
                                        "max_penetration", "free", "contact"}
 
 

@@ -36,6 +36,9 @@ def test_every_point_equals_a_single_simulate_run(short, reference):
                 sc = telepass.load_scenario(short, {"controller.kp": float(kp),
                                                     "environment.segments.1.stiffness": float(ke)})
                 expected = flatten(telepass.simulate(sc, preset).metrics)
+                presses = [n for n in expected if ".presses." in n]  # not kept by sweeps
+                assert set(expected) - set(presses) == set(ds.data_vars)
+                expected = {n: v for n, v in expected.items() if n not in presses}
                 point = ds.sel({"controller.kp": kp, "environment.segments.1.stiffness": ke,
                                 "tdpc": preset})
                 for name, value in expected.items():
