@@ -7,29 +7,30 @@ from typing import Any
 
 import numpy as np
 
-from telepass.plots import _pyplot, _save
+from telepass.plots import PRESET_COLORS as COLORS
+from telepass.plots import _legend, _pyplot, _save, _title
 
-COLORS = {"none": "C7", "standard": "C0", "extended": "C3"}
 
-
-def _mark_regions(ax, report: dict[str, Any], kes: np.ndarray) -> None:
+def _mark_regions(ax, report: dict[str, Any], kes: np.ndarray, label: bool = True) -> None:
     guaranteed = report["fd_guaranteed_ke_max"]
     edge = kes[-1] if guaranteed is None else float(np.clip(guaranteed, kes[0], kes[-1]))
     ax.axvspan(kes[0], edge, color="C2", alpha=0.12,
-               label=f"FD design guarantees (BEP), up to {edge:.4g} N/m")
+               label=f"FD design guarantees (BEP), up to {edge:.4g} N/m" if label else None)
     onset = report["instability_onset_ke"]
     if onset is not None:
         ax.axvspan(onset, kes[-1], color="C3", alpha=0.08,
-                   label=f"no TDPC: unstable contact, from {onset:.4g} N/m")
+                   label=f"no TDPC: unstable contact, from {onset:.4g} N/m" if label else None)
         ax.axvline(onset, color="C3", lw=1, ls="--")
 
 
 def plot_energy(report: dict[str, Any], path: str | Path | None = None):
     """Damper energy per preset against K_e (top) and contact episodes per press (bottom)."""
+    from matplotlib.ticker import MaxNLocator
+
     plt = _pyplot()
     per_ke = report["per_ke"]
     kes = np.array([e["ke"] for e in per_ke])
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 7), sharex=True,
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(10.5, 7), sharex=True,
                                       constrained_layout=True, height_ratios=[2, 1])
     for preset in ("standard", "extended"):
         total = [e["presets"][preset]["damper_energy"] for e in per_ke]
@@ -43,20 +44,23 @@ def plot_energy(report: dict[str, Any], path: str | Path | None = None):
                     label=f"extended > {report['fraction']:.0%} of standard")
     top.set_yscale("log")
     top.set_ylabel("damper energy [J]")
-    top.set_title(f"{report['scenario']}: TDPC damper energy against wall stiffness "
-                  f"(mu*lam = {report['mu_lambda']:.4g})")
-    top.legend(fontsize=8, loc="lower right")
+    top.set_title("damper energy per preset", fontsize=9)
+    _legend(top)
     top.grid(alpha=0.3, which="both")
     for preset in ("none", "standard", "extended"):
         episodes = [max(e["presets"][preset]["contact_episodes"]) for e in per_ke]
         bottom.step(kes, episodes, where="mid", color=COLORS[preset], label=preset)
-    _mark_regions(bottom, report, kes)
+    _mark_regions(bottom, report, kes, label=False)
     bottom.set_xscale("log")
     bottom.set_xlim(kes[0], kes[-1])
     bottom.set_xlabel("wall stiffness $K_e$ [N/m]")
-    bottom.set_ylabel("contact episodes\nper press (max) [-]")
-    bottom.legend(fontsize=8, loc="upper left", ncols=3)
+    bottom.set_ylabel("contact episodes\nper press (max) [count]")
+    bottom.yaxis.set_major_locator(MaxNLocator(integer=True))
+    bottom.set_title("contact episodes per press (1: stable contact)", fontsize=9)
+    _legend(bottom)
     bottom.grid(alpha=0.3, which="both")
+    _title(fig, f"{report['scenario']}: TDPC damper energy against wall stiffness "
+           f"(mu*lam = {report['mu_lambda']:.4g})")
     return _save(fig, path)
 
 
@@ -77,7 +81,7 @@ def plot_map(report: dict[str, Any], path: str | Path | None = None):
     m = report["map"]
     kes, mls = np.array(m["ke"]), np.array(m["mu_lambda"])
     stable = np.array(m["none_stable"], dtype=float)
-    fig, ax = plt.subplots(figsize=(8, 5.5), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(10, 5.5), constrained_layout=True)
     ax.pcolormesh(_edges(kes), _edges(mls), stable, cmap=ListedColormap(["#f4b6b0", "#c8e6c9"]),
                   vmin=0, vmax=1, shading="flat")
     bep = np.array([np.nan if v is None else v for v in m["bep_mu_lambda_max"]])
@@ -88,16 +92,17 @@ def plot_map(report: dict[str, Any], path: str | Path | None = None):
                    label=f"absolute stability, eq. (5): {as_max:.4f}")
     ax.axhline(report["mu_lambda"], color="k", lw=1,
                label=f"scenario mu*lam = {report['mu_lambda']:.4g}")
-    for v in m["violations"]:
-        ax.plot(v["ke"], v["mu_lambda"], "kx")
+    for i, v in enumerate(m["violations"]):
+        ax.plot(v["ke"], v["mu_lambda"], "kx",
+                label="unstable inside the BEP region" if i == 0 else None)
     handles, _ = ax.get_legend_handles_labels()
     handles += [Patch(color="#c8e6c9", label="no TDPC: stable contact"),
                 Patch(color="#f4b6b0", label="no TDPC: bounces or diverges")]
-    ax.legend(handles=handles, fontsize=8, loc="lower left")
+    _legend(ax, handles=handles)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("wall stiffness $K_e$ [N/m]")
     ax.set_ylabel("mu*lam [-]")
-    ax.set_title(f"{report['scenario']}: contact stability without TDPC against the FD bounds"
-                 + (f" ({len(m['violations'])} VIOLATIONS)" if m["violations"] else ""))
+    _title(fig, f"{report['scenario']}: contact stability without TDPC against the FD bounds"
+           + (f" ({len(m['violations'])} VIOLATIONS)" if m["violations"] else ""))
     return _save(fig, path)

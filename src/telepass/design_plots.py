@@ -9,7 +9,7 @@ import numpy as np
 from telepass.analysis.criteria import llewellyn_eta, omega_grid
 from telepass.analysis.design import bep_limit
 from telepass.analysis.twoport import Chain, environment_impedance, hybrid, input_impedance
-from telepass.plots import _pyplot, _save
+from telepass.plots import _legend, _pyplot, _save, _title
 from telepass.scenario import Scenario
 
 
@@ -21,7 +21,7 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
     ks = np.geomspace(ke_max / 50, ke_max * 50, n)
     bounds = np.array([bep_limit(scenario, k) or np.nan for k in ks])
     ml = report["mu_lambda"]
-    fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(9.5, 4.5), constrained_layout=True)
     guaranteed = report["bounded_environment"]["guaranteed_ke_max"]
     edge = ks[-1] if guaranteed is None else min(max(guaranteed, ks[0]), ks[-1])
     ax.axvspan(ks[0], edge, color="C2", alpha=0.12,
@@ -41,8 +41,8 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
     ax.set_xlim(ks[0], ks[-1])
     ax.set_xlabel("maximum environment stiffness $K_e^{max}$ [N/m]")
     ax.set_ylabel("largest passive mu*lam [-]")
-    ax.set_title(f"{scenario.name}: mu*lam bound against environment stiffness (Fig. 1)")
-    ax.legend(fontsize=8, loc="upper right")
+    _title(fig, f"{scenario.name}: mu*lam bound against environment stiffness (Fig. 1)")
+    _legend(ax)
     ax.grid(alpha=0.3, which="both")
     return _save(fig, path)
 
@@ -51,13 +51,13 @@ def _frequency_plot(w, y, label: str, level: float, level_label: str | None, yla
                     title: str, path):
     """One curve against log frequency with a reference level line."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
     ax.semilogx(w, y, label=label)
     ax.axhline(level, color="k", lw=0.8, ls="--" if level_label else "-", label=level_label)
     ax.set_xlabel("angular frequency $\\omega$ [rad/s]")
     ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.legend(fontsize=8)
+    _title(fig, title)
+    _legend(ax)
     ax.grid(alpha=0.3, which="both")
     return _save(fig, path)
 

@@ -1,13 +1,26 @@
-"""Paper-style figures (matplotlib, imported lazily, Agg backend)."""
+"""Paper-style figures (matplotlib, imported lazily, Agg backend).
+
+Conventions of every telepass figure (the helpers below): legends outside the axes, to the
+right, so they never cover data; figure titles wrapped to the figure's width; one colour per
+TDPC preset; files byte-identical on rerun (no dates in SVG/PDF, fixed SVG id salt).
+"""
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from telepass.result import Result
+
+# Same colour for a preset in every figure.
+PRESET_COLORS = {"none": "C7", "standard": "C0", "extended-full": "C2", "extended": "C3",
+                 "extended-conservative": "C4"}
+# Reproducible files: no creation date, SVG ids hashed with a fixed salt.
+_METADATA = {".svg": {"Date": None}, ".pdf": {"CreationDate": None}}
+_SVG_SALT = "telepass"
 
 
 def _pyplot():
@@ -20,51 +33,80 @@ def _pyplot():
 
 
 def _save(fig, path: str | Path | None):
+    """Save (format from the suffix) and close, if `path`; the same figure gives the same bytes."""
     if path is not None:
-        fig.savefig(path, dpi=120)
-        _pyplot().close(fig)
+        plt = _pyplot()
+        with plt.rc_context({"svg.hashsalt": _SVG_SALT}):
+            fig.savefig(path, dpi=120, metadata=_METADATA.get(Path(path).suffix.lower()))
+        plt.close(fig)
     return fig
 
 
-def _shade_segments(ax, result: Result) -> None:
+def _legend(ax, **kwargs) -> None:
+    """The axes' legend outside it, to the right of its top (constrained layout makes room)."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8,
+              **kwargs)
+
+
+def _title(fig, text: str, fontsize: float = 10) -> None:
+    """Figure title wrapped to the figure's width, so it is never cut."""
+    chars = int(fig.get_figwidth() * 72 / (0.6 * fontsize))
+    fig.suptitle("\n".join(textwrap.wrap(text, chars)), fontsize=fontsize)
+
+
+def _shade_segments(ax, result: Result, label: bool = False) -> None:
     """Mark the start of each stiffness segment after the first."""
-    for seg in result.scenario.environment.segments[1:]:
-        ax.axvline(seg.start, color="0.6", lw=0.8, ls=":")
+    for i, seg in enumerate(result.scenario.environment.segments[1:]):
+        ax.axvline(seg.start, color="0.6", lw=0.8, ls=":",
+                   label="segment boundary" if label and i == 0 else None)
+
+
+def _walls(result: Result) -> str:
+    return ", ".join(f"{s.stiffness:g} N/m from {s.start:g} s"
+                     for s in result.scenario.environment.segments)
+
+
+def _panels(plt, n: int, width: float = 10.5):
+    """n stacked panels sharing the time axis."""
+    fig, axes = plt.subplots(n, 1, figsize=(width, 1.2 + 2.1 * n), sharex=True,
+                             constrained_layout=True, squeeze=False)
+    return fig, list(axes[:, 0])
 
 
 def plot_run(result: Result, path: str | Path | None = None):
-    """Four panels as in the paper's Figs. 4-7: positions, forces, balance H, damper force."""
+    """The paper's Figs. 4-7: positions, forces and, with TDPC, the balance H and damper force."""
     plt = _pyplot()
-    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True, constrained_layout=True)
-    sc = result.scenario
+    fig, axes = _panels(plt, 4 if result.tdpc.enabled else 2)
     ax = axes[0]
     ax.plot(result.t, result.q_m, label="$q_m$ master")
     ax.plot(result.t, result.q_s, label="$q_s$ slave")
-    ax.axhline(sc.environment.wall_position, color="k", lw=1, ls="--", label="wall $q_w$")
-    ax.set_ylabel("position [m]")
+    ax.axhline(result.scenario.environment.wall_position, color="k", lw=1, ls="--",
+               label="wall $q_w$")
+    ax.set(ylabel="position [m]", title="positions")
     ax = axes[1]
     ax.plot(result.t, result.F_m, label="$F_m$ to the user")
     ax.plot(result.t, result.F_e, label="$F_e$ environment")
-    ax.set_ylabel("force [N]")
-    ax = axes[2]
-    ax.plot(result.t, result.H, color="C2", label="$H$ monitored balance")
-    ax.axhline(0.0, color="k", lw=0.8)
-    ax.set_ylabel("energy [J]")
-    ax = axes[3]
-    ax.plot(result.t, result.F_pas, color="C3", label="$F_{pas}$ modulated damper (master)")
-    if result.tdpc.damper_location == "both":
-        ax.plot(result.t, result.F_pas_s, color="C4", label="modulated damper (slave)")
-    ax.set_ylabel("force [N]")
-    ax.set_xlabel("time [s]")
-    for ax in axes:
-        _shade_segments(ax, result)
-        ax.legend(loc="upper right", fontsize=8)
+    ax.set(ylabel="force [N]", title="forces")
+    if result.tdpc.enabled:
+        ax = axes[2]
+        ax.plot(result.t, result.H, color="C2", label="$H$ monitored balance")
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.set(ylabel="energy [J]", title="monitored energy balance")
+        ax = axes[3]
+        ax.plot(result.t, result.F_pas, color="C3", label="$F_{pas}$ modulated damper (master)")
+        if result.tdpc.damper_location == "both":
+            ax.plot(result.t, result.F_pas_s, color="C4", label="modulated damper (slave)")
+        ax.set(ylabel="force [N]", title="modulated damper force")
+    axes[-1].set_xlabel("time [s]")
+    for i, ax in enumerate(axes):
+        _shade_segments(ax, result, label=i == 0)
+        _legend(ax)
         ax.grid(alpha=0.3)
-    stiff = ", ".join(f"{s.stiffness:g} N/m from {s.start:g} s" for s in sc.environment.segments)
-    title = f"{sc.name}: TDPC preset '{result.tdpc.preset}' (wall {stiff})"
+        ax.title.set_fontsize(9)
+    title = f"{result.scenario.name}: TDPC preset '{result.tdpc.preset}' (wall {_walls(result)})"
     if result.diverged:
         title += f" - DIVERGED at {result.metrics['diverged_at']:.3f} s"
-    fig.suptitle(title, fontsize=10)
+    _title(fig, title)
     return _save(fig, path)
 
 
@@ -72,19 +114,19 @@ def plot_balances(results: Sequence[Result], labels: Sequence[str],
                   path: str | Path | None = None):
     """The paper's Fig. 3: several energy balances monitored on one and the same motion."""
     plt = _pyplot()
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
+    fig, axes = _panels(plt, 2)
     first = results[0]
     axes[0].plot(first.t, first.q_m, label="$q_m$ master")
     axes[0].plot(first.t, first.q_s, label="$q_s$ slave")
-    axes[0].set_ylabel("position [m]")
+    axes[0].set(ylabel="position [m]", title="positions")
     for result, label in zip(results, labels, strict=True):
         axes[1].plot(result.t, result.H, label=label)
     axes[1].axhline(0.0, color="k", lw=0.8)
-    axes[1].set_ylabel("energy balance H [J]")
-    axes[1].set_xlabel("time [s]")
+    axes[1].set(ylabel="energy balance H [J]", xlabel="time [s]",
+                title="energy balances on this motion")
     for ax in axes:
-        ax.legend(loc="upper left", fontsize=8)
+        _legend(ax)
         ax.grid(alpha=0.3)
-    fig.suptitle(f"{first.scenario.name}: energy balances in free space, damper off (Fig. 3)",
-                 fontsize=10)
+        ax.title.set_fontsize(9)
+    _title(fig, f"{first.scenario.name}: energy balances in free space, damper off (Fig. 3)")
     return _save(fig, path)

@@ -1,0 +1,122 @@
+"""Figures: panels that exist only with data, legends off the data, whole titles, integer counts,
+reproducible SVG/PDF files."""
+
+import numpy as np
+import pytest
+
+import telepass
+from telepass.complementarity_plots import plot_energy, plot_map
+from telepass.design_plots import plot_bound_map, plot_eta, plot_re_zin
+from telepass.plots import plot_balances, plot_run
+
+PRESETS = ("none", "standard", "extended")
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+
+
+@pytest.fixture(scope="module")
+def short():
+    return telepass.load_scenario("paper", overrides=["duration=1.5",
+                                                      "environment.segments.1.start=0.8"])
+
+
+@pytest.fixture(scope="module")
+def runs(short):
+    return {p: telepass.simulate(short, p) for p in PRESETS}
+
+
+def _report(episodes=(1, 2, 1)):
+    """A small `telepass complementarity` report (the shape plot_energy/plot_map read)."""
+    kes = [100.0, 1000.0, 10000.0]
+
+    def preset(energy, n):
+        return {"damper_energy": energy, "contact": {"damper_energy": energy / 2},
+                "contact_episodes": [1, n]}
+
+    per_ke = [{"ke": k, "presets": {"none": preset(0.0, n), "standard": preset(1.0, 1),
+                                    "extended": preset(0.1 * (i + 1), 1)}}
+              for i, (k, n) in enumerate(zip(kes, episodes, strict=True))]
+    return {"scenario": "paper", "mu_lambda": 0.375, "fraction": 0.01,
+            "fd_guaranteed_ke_max": 500.0, "instability_onset_ke": 1000.0,
+            "extended_activation_ke": 1000.0, "per_ke": per_ke,
+            "map": {"ke": kes, "mu_lambda": [0.1, 1.0], "none_stable": [[1, 1, 0], [1, 0, 0]],
+                    "bep_mu_lambda_max": [1.5, 0.2, None],
+                    "absolute_stability_mu_lambda_max": 0.1268, "violations": []}}
+
+
+def _design(scenario):
+    return {"mu_lambda": 0.375, "absolute_stability": {"mu_lambda_max": 0.1268},
+            "bounded_environment": {"ke_max": 2000.0, "guaranteed_ke_max": 505.7}}
+
+
+def test_run_without_tdpc_draws_no_balance_and_no_damper(runs):
+    none, standard = plot_run(runs["none"]), plot_run(runs["standard"])
+    assert [ax.get_ylabel() for ax in none.axes] == ["position [m]", "force [N]"]
+    assert len(standard.axes) == 4
+    assert standard.axes[2].get_ylabel() == "energy [J]"
+
+
+def _figures(runs, short):
+    return [plot_run(runs["standard"]), plot_balances(list(runs.values()), list(runs)),
+            plot_bound_map(short, _design(short)),
+            plot_re_zin(short, 2000.0), plot_eta(short), plot_energy(_report()),
+            plot_map(_report())]
+
+
+def test_legends_are_outside_the_axes_and_inside_the_figure(runs, short):
+    for fig in _figures(runs, short):
+        fig.canvas.draw()
+        page = fig.bbox
+        legends = [ax for ax in fig.axes if ax.get_legend() is not None]
+        assert legends, fig.get_suptitle()
+        for ax in legends:
+            box = ax.get_legend().get_window_extent()
+            assert box.x0 >= ax.get_window_extent().x1, fig.get_suptitle()
+            assert box.x1 <= page.x1 and box.y0 >= page.y0, fig.get_suptitle()
+
+
+def test_every_axis_is_labelled_and_every_figure_titled(runs, short):
+    for fig in _figures(runs, short):
+        assert fig.get_suptitle()
+        for ax in fig.axes:  # panels of a multi-panel figure have their own title
+            assert "[" in ax.get_ylabel(), (fig.get_suptitle(), ax)
+            assert ax.get_title() or len(fig.axes) == 1, (fig.get_suptitle(), ax)
+        assert "[" in fig.axes[-1].get_xlabel()
+
+
+def test_a_long_title_is_wrapped_inside_the_figure(short):
+    segments = ", ".join(f"{{ start = {0.1 * i:g}, stiffness = {1000.0 + i:g} }}"
+                         for i in range(12))
+    scenario = telepass.load_scenario("paper", overrides=["duration=1.5",
+                                                          f"environment.segments=[{segments}]"])
+    fig = plot_run(telepass.simulate(scenario, "none"))
+    fig.canvas.draw()
+    title = fig._suptitle
+    box = title.get_window_extent()
+    assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1 and box.y1 <= fig.bbox.y1
+    assert "\n" in title.get_text()
+
+
+def test_contact_episodes_axis_has_integer_ticks():
+    fig = plot_energy(_report(episodes=(1, 2, 1)))
+    ticks = fig.axes[1].get_yticks()
+    assert len(ticks) >= 2
+    np.testing.assert_array_equal(ticks, np.round(ticks))
+
+
+
+
+@pytest.mark.parametrize("ext", ["svg", "pdf"])
+def test_svg_and_pdf_are_byte_identical_on_rerun(tmp_path, runs, ext):
+    first, second = tmp_path / f"a.{ext}", tmp_path / f"b.{ext}"
+    plot_run(runs["standard"], first)
+    plot_run(runs["standard"], second)
+    data = first.read_bytes()
+    assert data == second.read_bytes()
+    assert b"CreationDate" not in data and b"<dc:date>" not in data
