@@ -1,10 +1,12 @@
 """Figures: panels that exist only with data, legends off the data, whole titles, integer counts,
-reproducible SVG/PDF files."""
+the closed-form Fig. 1 curve, reproducible SVG/PDF files."""
 
 import numpy as np
 import pytest
 
 import telepass
+from telepass.analysis.bounds import bep_bound
+from telepass.analysis.design import bep_limit
 from telepass.complementarity_plots import plot_energy, plot_map
 from telepass.design_plots import plot_bound_map, plot_eta, plot_re_zin
 from telepass.plots import plot_balances, plot_run
@@ -110,6 +112,25 @@ def test_contact_episodes_axis_has_integer_ticks():
     np.testing.assert_array_equal(ticks, np.round(ticks))
 
 
+def test_position_force_bound_curve_is_eq6_in_closed_form(short):
+    fig = plot_bound_map(short, _design(short))
+    (line,) = [ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("BEP bound")]
+    ks, bounds = line.get_xdata(), line.get_ydata()
+    assert len(ks) >= 200
+    assert ks[0] == pytest.approx(2000.0 / 50) and ks[-1] == pytest.approx(2000.0 * 50)
+    c, m, s = short.controller, short.master, short.slave
+    expected = [bep_bound(s.mass, m.damping, s.damping, c.kp, c.kv, k) for k in ks]
+    np.testing.assert_allclose(bounds, expected, rtol=1e-12)
+    assert bounds[0] > bounds[-1] > 0
+
+
+def test_position_position_bound_curve_is_the_numeric_search():
+    scenario = telepass.load_scenario("paper", overrides=['controller.type="position-position"'])
+    fig = plot_bound_map(scenario, _design(scenario), n=2)
+    (line,) = [ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("BEP bound")]
+    assert "numeric" in line.get_label()
+    expected = [bep_limit(scenario, k) or np.nan for k in line.get_xdata()]
+    np.testing.assert_array_equal(line.get_ydata(), expected)
 
 
 @pytest.mark.parametrize("ext", ["svg", "pdf"])
