@@ -8,14 +8,14 @@ TDPC preset; files byte-identical on rerun (no dates in SVG/PDF, fixed SVG id sa
 from __future__ import annotations
 
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from telepass.result import Result
 
-# Same colour for a preset in every figure.
+# Same colour for a preset in every figure (plot_compare, the complementarity figures).
 PRESET_COLORS = {"none": "C7", "standard": "C0", "extended-full": "C2", "extended": "C3",
                  "extended-conservative": "C4"}
 # Reproducible files: no creation date, SVG ids hashed with a fixed salt.
@@ -129,4 +129,70 @@ def plot_balances(results: Sequence[Result], labels: Sequence[str],
         ax.grid(alpha=0.3)
         ax.title.set_fontsize(9)
     _title(fig, f"{first.scenario.name}: energy balances in free space, damper off (Fig. 3)")
+    return _save(fig, path)
+
+
+# plot_compare's line styles, in the order of its presets.
+_DASHES = ["-", (0, (5, 2)), (0, (1, 1.5)), (0, (6, 2, 1, 2)), (0, (2, 2))]
+
+
+def _colors(results: Mapping[str, Result]) -> dict[str, str]:
+    """A colour per label: the preset's own, or the next unused one when it is taken."""
+    spare = [f"C{i}" for i in range(10) if f"C{i}" not in PRESET_COLORS.values()]
+    spare += list(PRESET_COLORS.values())
+    colors: dict[str, str] = {}
+    for label, result in results.items():
+        own = PRESET_COLORS.get(result.tdpc.preset)
+        if own is None or own in colors.values():
+            own = next((c for c in spare if c not in colors.values()), "k")
+        colors[label] = own
+    return colors
+
+
+def plot_compare(results: Mapping[str, Result], path: str | Path | None = None):
+    """Presets of one scenario overlaid: q_s, the force felt -F_h, F_pas and H.
+
+    `results` maps a label to a Result. The damper and balance panels show the presets with
+    TDPC and are left out when none has it. The reference lam F_e is the first run's.
+    """
+    plt = _pyplot()
+    colors = _colors(results)
+    enabled = {k: r for k, r in results.items() if r.tdpc.enabled}
+    fig, axes = _panels(plt, 4 if enabled else 2)
+    first = next(iter(results.values()))
+    # A dash pattern per preset too, so presets that coincide (free space) all stay visible.
+    styles = {label: dict(color=colors[label], lw=1.4, ls=_DASHES[i % len(_DASHES)])
+              for i, label in enumerate(results)}
+    for label, r in results.items():
+        tag = f"{label} (diverged at {r.metrics['diverged_at']:.3f} s)" if r.diverged else label
+        axes[0].plot(r.t, r.q_s, label=tag, **styles[label])
+        axes[1].plot(r.t, -r.F_h, **styles[label])
+    axes[0].axhline(first.scenario.environment.wall_position, color="k", lw=1, ls="--",
+                    label="wall $q_w$")
+    axes[0].set(ylabel="slave position $q_s$ [m]", title="slave position")
+    lam = first.scenario.controller.force_scale
+    axes[1].plot(first.t, lam * first.F_e, color="k", lw=0.8, ls="--",
+                 label=f"$\\lambda F_e$ ({next(iter(results))}), ideal")
+    axes[1].set(ylabel="force felt $-F_h$ [N]", title="force the operator feels")
+    if enabled:
+        both = False
+        for label, r in enabled.items():
+            axes[2].plot(r.t, r.F_pas, **styles[label])
+            if r.tdpc.damper_location == "both":
+                both = True
+                axes[2].plot(r.t, r.F_pas_s, **{**styles[label], "lw": 0.8, "alpha": 0.6})
+            axes[3].plot(r.t, r.H, **styles[label])
+        if both:
+            axes[2].plot([], [], color="0.3", lw=0.8, alpha=0.6, label="thin: slave damper")
+        axes[2].set(ylabel="damper force $F_{pas}$ [N]", title="modulated damper force")
+        axes[3].axhline(0.0, color="k", lw=0.8)
+        axes[3].set(ylabel="balance $H$ [J]", title="monitored energy balance")
+    axes[-1].set_xlabel("time [s]")
+    for i, ax in enumerate(axes):
+        _shade_segments(ax, first, label=i == 0)
+        if ax.get_legend_handles_labels()[0]:
+            _legend(ax)
+        ax.grid(alpha=0.3)
+        ax.title.set_fontsize(9)
+    _title(fig, f"{first.scenario.name}: TDPC presets compared (wall {_walls(first)})")
     return _save(fig, path)

@@ -1,5 +1,5 @@
 """Figures: panels that exist only with data, legends off the data, whole titles, integer counts,
-the closed-form Fig. 1 curve, reproducible SVG/PDF files."""
+the closed-form Fig. 1 curve, reproducible SVG/PDF files, and the preset comparison."""
 
 import numpy as np
 import pytest
@@ -9,7 +9,7 @@ from telepass.analysis.bounds import bep_bound
 from telepass.analysis.design import bep_limit
 from telepass.complementarity_plots import plot_energy, plot_map
 from telepass.design_plots import plot_bound_map, plot_eta, plot_re_zin
-from telepass.plots import plot_balances, plot_run
+from telepass.plots import plot_balances, plot_compare, plot_run
 
 PRESETS = ("none", "standard", "extended")
 
@@ -66,7 +66,7 @@ def test_run_without_tdpc_draws_no_balance_and_no_damper(runs):
 
 def _figures(runs, short):
     return [plot_run(runs["standard"]), plot_balances(list(runs.values()), list(runs)),
-            plot_bound_map(short, _design(short)),
+            plot_compare(runs), plot_bound_map(short, _design(short)),
             plot_re_zin(short, 2000.0), plot_eta(short), plot_energy(_report()),
             plot_map(_report())]
 
@@ -141,3 +141,26 @@ def test_svg_and_pdf_are_byte_identical_on_rerun(tmp_path, runs, ext):
     data = first.read_bytes()
     assert data == second.read_bytes()
     assert b"CreationDate" not in data and b"<dc:date>" not in data
+
+
+def test_compare_draws_one_line_per_preset_in_one_colour_across_panels(runs):
+    fig = plot_compare(runs)
+    position, felt, damper, balance = fig.axes
+    lines = {ln.get_label(): ln for ln in position.get_lines()}
+    assert [label for label in lines if label in PRESETS] == list(PRESETS)
+    assert {"wall $q_w$", "segment boundary"} <= set(lines)
+    colors = [lines[p].get_color() for p in PRESETS]
+    assert len(set(colors)) == len(PRESETS)
+    # damper and balance panels: the two presets with TDPC, in their position-panel colours
+    enabled = [lines[p].get_color() for p in ("standard", "extended")]
+    assert [ln.get_color() for ln in damper.get_lines()][:2] == enabled
+    assert [ln.get_color() for ln in balance.get_lines()][:2] == enabled
+    np.testing.assert_array_equal(felt.get_lines()[0].get_ydata(), -runs["none"].F_h)
+    assert "paper" in fig.get_suptitle()
+
+
+def test_compare_of_none_only_has_no_tdpc_panels(tmp_path, runs):
+    fig = plot_compare({"none": runs["none"]}, tmp_path / "cmp.png")
+    assert len(fig.axes) == 2
+    assert [ln.get_label() for ln in fig.axes[0].get_lines()].count("none") == 1
+    assert (tmp_path / "cmp.png").read_bytes()[:4] == b"\x89PNG"
