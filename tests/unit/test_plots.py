@@ -1,0 +1,166 @@
+"""Figures: panels that exist only with data, legends off the data, whole titles, integer counts,
+the closed-form Fig. 1 curve, reproducible SVG/PDF files, and the preset comparison."""
+
+import numpy as np
+import pytest
+
+import telepass
+from telepass.analysis.bounds import bep_bound
+from telepass.analysis.design import bep_limit
+from telepass.complementarity_plots import plot_energy, plot_map
+from telepass.design_plots import plot_bound_map, plot_eta, plot_re_zin
+from telepass.plots import plot_balances, plot_compare, plot_run
+
+PRESETS = ("none", "standard", "extended")
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+
+
+@pytest.fixture(scope="module")
+def short():
+    return telepass.load_scenario("paper", overrides=["duration=1.5",
+                                                      "environment.segments.1.start=0.8"])
+
+
+@pytest.fixture(scope="module")
+def runs(short):
+    return {p: telepass.simulate(short, p) for p in PRESETS}
+
+
+def _report(episodes=(1, 2, 1)):
+    """A small `telepass complementarity` report (the shape plot_energy/plot_map read)."""
+    kes = [100.0, 1000.0, 10000.0]
+
+    def preset(energy, n):
+        return {"damper_energy": energy, "contact": {"damper_energy": energy / 2},
+                "contact_episodes": [1, n]}
+
+    per_ke = [{"ke": k, "presets": {"none": preset(0.0, n), "standard": preset(1.0, 1),
+                                    "extended": preset(0.1 * (i + 1), 1)}}
+              for i, (k, n) in enumerate(zip(kes, episodes, strict=True))]
+    return {"scenario": "paper", "mu_lambda": 0.375, "fraction": 0.01,
+            "fd_guaranteed_ke_max": 500.0, "instability_onset_ke": 1000.0,
+            "extended_activation_ke": 1000.0, "per_ke": per_ke,
+            "map": {"ke": kes, "mu_lambda": [0.1, 1.0], "none_stable": [[1, 1, 0], [1, 0, 0]],
+                    "bep_mu_lambda_max": [1.5, 0.2, None],
+                    "absolute_stability_mu_lambda_max": 0.1268, "violations": []}}
+
+
+def _design(scenario):
+    return {"mu_lambda": 0.375, "absolute_stability": {"mu_lambda_max": 0.1268},
+            "bounded_environment": {"ke_max": 2000.0, "guaranteed_ke_max": 505.7}}
+
+
+def test_run_without_tdpc_draws_no_balance_and_no_damper(runs):
+    none, standard = plot_run(runs["none"]), plot_run(runs["standard"])
+    assert [ax.get_ylabel() for ax in none.axes] == ["position [m]", "force [N]"]
+    assert len(standard.axes) == 4
+    assert standard.axes[2].get_ylabel() == "energy [J]"
+
+
+def _figures(runs, short):
+    return [plot_run(runs["standard"]), plot_balances(list(runs.values()), list(runs)),
+            plot_compare(runs), plot_bound_map(short, _design(short)),
+            plot_re_zin(short, 2000.0), plot_eta(short), plot_energy(_report()),
+            plot_map(_report())]
+
+
+def test_legends_are_outside_the_axes_and_inside_the_figure(runs, short):
+    for fig in _figures(runs, short):
+        fig.canvas.draw()
+        page = fig.bbox
+        legends = [ax for ax in fig.axes if ax.get_legend() is not None]
+        assert legends, fig.get_suptitle()
+        for ax in legends:
+            box = ax.get_legend().get_window_extent()
+            assert box.x0 >= ax.get_window_extent().x1, fig.get_suptitle()
+            assert box.x1 <= page.x1 and box.y0 >= page.y0, fig.get_suptitle()
+
+
+def test_every_axis_is_labelled_and_every_figure_titled(runs, short):
+    for fig in _figures(runs, short):
+        assert fig.get_suptitle()
+        for ax in fig.axes:  # panels of a multi-panel figure have their own title
+            assert "[" in ax.get_ylabel(), (fig.get_suptitle(), ax)
+            assert ax.get_title() or len(fig.axes) == 1, (fig.get_suptitle(), ax)
+        assert "[" in fig.axes[-1].get_xlabel()
+
+
+def test_a_long_title_is_wrapped_inside_the_figure(short):
+    segments = ", ".join(f"{{ start = {0.1 * i:g}, stiffness = {1000.0 + i:g} }}"
+                         for i in range(12))
+    scenario = telepass.load_scenario("paper", overrides=["duration=1.5",
+                                                          f"environment.segments=[{segments}]"])
+    fig = plot_run(telepass.simulate(scenario, "none"))
+    fig.canvas.draw()
+    title = fig._suptitle
+    box = title.get_window_extent()
+    assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1 and box.y1 <= fig.bbox.y1
+    assert "\n" in title.get_text()
+
+
+def test_contact_episodes_axis_has_integer_ticks():
+    fig = plot_energy(_report(episodes=(1, 2, 1)))
+    ticks = fig.axes[1].get_yticks()
+    assert len(ticks) >= 2
+    np.testing.assert_array_equal(ticks, np.round(ticks))
+
+
+def test_position_force_bound_curve_is_eq6_in_closed_form(short):
+    fig = plot_bound_map(short, _design(short))
+    (line,) = [ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("BEP bound")]
+    ks, bounds = line.get_xdata(), line.get_ydata()
+    assert len(ks) >= 200
+    assert ks[0] == pytest.approx(2000.0 / 50) and ks[-1] == pytest.approx(2000.0 * 50)
+    c, m, s = short.controller, short.master, short.slave
+    expected = [bep_bound(s.mass, m.damping, s.damping, c.kp, c.kv, k) for k in ks]
+    np.testing.assert_allclose(bounds, expected, rtol=1e-12)
+    assert bounds[0] > bounds[-1] > 0
+
+
+def test_position_position_bound_curve_is_the_numeric_search():
+    scenario = telepass.load_scenario("paper", overrides=['controller.type="position-position"'])
+    fig = plot_bound_map(scenario, _design(scenario), n=2)
+    (line,) = [ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("BEP bound")]
+    assert "numeric" in line.get_label()
+    expected = [bep_limit(scenario, k) or np.nan for k in line.get_xdata()]
+    np.testing.assert_array_equal(line.get_ydata(), expected)
+
+
+@pytest.mark.parametrize("ext", ["svg", "pdf"])
+def test_svg_and_pdf_are_byte_identical_on_rerun(tmp_path, runs, ext):
+    first, second = tmp_path / f"a.{ext}", tmp_path / f"b.{ext}"
+    plot_run(runs["standard"], first)
+    plot_run(runs["standard"], second)
+    data = first.read_bytes()
+    assert data == second.read_bytes()
+    assert b"CreationDate" not in data and b"<dc:date>" not in data
+
+
+def test_compare_draws_one_line_per_preset_in_one_colour_across_panels(runs):
+    fig = plot_compare(runs)
+    position, felt, damper, balance = fig.axes
+    lines = {ln.get_label(): ln for ln in position.get_lines()}
+    assert [label for label in lines if label in PRESETS] == list(PRESETS)
+    assert {"wall $q_w$", "segment boundary"} <= set(lines)
+    colors = [lines[p].get_color() for p in PRESETS]
+    assert len(set(colors)) == len(PRESETS)
+    # damper and balance panels: the two presets with TDPC, in their position-panel colours
+    enabled = [lines[p].get_color() for p in ("standard", "extended")]
+    assert [ln.get_color() for ln in damper.get_lines()][:2] == enabled
+    assert [ln.get_color() for ln in balance.get_lines()][:2] == enabled
+    np.testing.assert_array_equal(felt.get_lines()[0].get_ydata(), -runs["none"].F_h)
+    assert "paper" in fig.get_suptitle()
+
+
+def test_compare_of_none_only_has_no_tdpc_panels(tmp_path, runs):
+    fig = plot_compare({"none": runs["none"]}, tmp_path / "cmp.png")
+    assert len(fig.axes) == 2
+    assert [ln.get_label() for ln in fig.axes[0].get_lines()].count("none") == 1
+    assert (tmp_path / "cmp.png").read_bytes()[:4] == b"\x89PNG"
