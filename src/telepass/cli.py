@@ -77,7 +77,8 @@ def run(
     as_json: Annotated[bool, typer.Option("--json", help="Print metrics.json.")] = False,
     fmt: FormatOption = None,
 ) -> None:
-    """Simulate a scenario: metrics.json, timeseries-<preset>.csv, figure-<preset>.png."""
+    """Simulate a scenario: metrics.json, timeseries-<preset>.csv, figure-<preset>.png and,
+    with several presets, figure-compare.png (the presets overlaid)."""
     from telepass.loading import load_scenario
     from telepass.simulate import simulate
 
@@ -88,7 +89,8 @@ def run(
         directory = out or Path("telepass-out") / sc.name
         target = OutputDir(directory).claim(
             ["metrics.json", *(f"timeseries-{p}.csv" for p in presets),
-             *(f"figure-{p}.{ext}" for p in presets for ext in formats)])
+             *(f"figure-{p}.{ext}" for p in presets for ext in formats),
+             *(f"figure-compare.{ext}" for ext in formats if len(presets) > 1)])
         results = {preset: simulate(sc, preset) for preset in presets}
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
@@ -99,6 +101,11 @@ def run(
             target.write(f"timeseries-{preset}.csv", result.to_csv)
             for ext in formats:
                 target.write(f"figure-{preset}.{ext}", result.plot)
+        if len(results) > 1:
+            from telepass.plots import plot_compare
+
+            for ext in formats:
+                target.write(f"figure-compare.{ext}", lambda p: plot_compare(results, p))
         target.write_text("metrics.json", text)
     except OSError as exc:
         raise _write_failed(directory, exc) from None

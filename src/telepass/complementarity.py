@@ -20,7 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from telepass.analysis.design import absolute_stability_limit, bep_guaranteed_ke_max, bep_limit
+from telepass.analysis.design import (
+    absolute_stability_limit,
+    bep_guaranteed_ke_max,
+    bep_limit,
+    bep_limit_curve,
+    has_closed_form,
+)
 from telepass.contact import VERDICTS, is_unstable
 from telepass.errors import ScenarioError
 from telepass.grid import Point, check_points, parse_spec
@@ -186,10 +192,21 @@ def complementarity(scenario: Scenario | str, ke: list[float] | str | None = Non
         "per_ke": per_ke,
         "map": {"ke": kes, "mu_lambda": mls, "none_stable": stable_map,
                 "verdicts": [[_worst(table.verdicts(r)) for r in row] for row in cells],
-                "bep_mu_lambda_max": bep,
+                "bep_mu_lambda_max": bep, "bep_curve": _bep_curve(base, kes, bep),
                 "absolute_stability_mu_lambda_max": absolute_stability_limit(base),
                 "violations": violations, "no_contact": no_contact},
     }
+
+
+def _bep_curve(base: Scenario, kes: list[float], bep: list[float | None]
+               ) -> dict[str, list[float | None]]:
+    """The eq. (6) bound on a fine K_e grid where it has a closed form, else at the swept K_e."""
+    if not has_closed_form(base):
+        return {"ke": kes, "mu_lambda_max": bep}
+    fine = np.geomspace(kes[0], kes[-1], 200)
+    values = bep_limit_curve(base, fine)
+    return {"ke": fine.tolist(),
+            "mu_lambda_max": [float(v) if math.isfinite(v) else None for v in values]}
 
 
 def _worst(verdicts: list[str]) -> str:

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from telepass.contact import is_unstable
 from telepass.plots import PRESET_COLORS as COLORS
 from telepass.plots import _legend, _pyplot, _save, _title
 
@@ -24,7 +25,7 @@ def _mark_regions(ax, report: dict[str, Any], kes: np.ndarray, label: bool = Tru
 
 
 def plot_energy(report: dict[str, Any], path: str | Path | None = None):
-    """Damper energy per preset against K_e (top) and contact episodes per press (bottom)."""
+    """Damper energy per preset against K_e (top) and rebounds per segment (bottom)."""
     from matplotlib.ticker import MaxNLocator
 
     plt = _pyplot()
@@ -48,20 +49,31 @@ def plot_energy(report: dict[str, Any], path: str | Path | None = None):
     _legend(top)
     top.grid(alpha=0.3, which="both")
     for preset in ("none", "standard", "extended"):
-        episodes = [max(e["presets"][preset]["contact_episodes"]) for e in per_ke]
-        bottom.step(kes, episodes, where="mid", color=COLORS[preset], label=preset)
+        rebounds = np.array([max(e["presets"][preset]["rebounds"]) for e in per_ke])
+        unstable = np.array([any(is_unstable(v) for v in e["presets"][preset]["verdicts"])
+                             for e in per_ke])
+        bottom.step(kes, rebounds, where="mid", color=COLORS[preset], label=preset)
+        bottom.plot(kes[unstable], rebounds[unstable], "x", color=COLORS[preset], ms=6,
+                    label=f"{preset}: bouncing or diverged" if unstable.any() else None)
     _mark_regions(bottom, report, kes, label=False)
     bottom.set_xscale("log")
     bottom.set_xlim(kes[0], kes[-1])
     bottom.set_xlabel("wall stiffness $K_e$ [N/m]")
-    bottom.set_ylabel("contact episodes\nper press (max) [count]")
+    bottom.set_ylabel("rebounds per\nsegment (max) [count]")
     bottom.yaxis.set_major_locator(MaxNLocator(integer=True))
-    bottom.set_title("contact episodes per press (1: stable contact)", fontsize=9)
+    bottom.set_title("rebounds above the threshold (0: stable contact; x: unstable verdict)",
+                     fontsize=9)
     _legend(bottom)
     bottom.grid(alpha=0.3, which="both")
     _title(fig, f"{report['scenario']}: TDPC damper energy against wall stiffness "
            f"(mu*lam = {report['mu_lambda']:.4g})")
     return _save(fig, path)
+
+
+# Map cells by verdict: colour and legend text of each class.
+_CLASS = {"no-contact": 0, "stable": 1, "decaying": 2, "bouncing": 3, "diverged": 3}
+_CLASS_STYLE = (("#d9d9d9", "no contact (no evidence)"), ("#c8e6c9", "stable contact"),
+                ("#f0f4c3", "decaying rebounds"), ("#f4b6b0", "bounces or diverges"))
 
 
 def _edges(values: np.ndarray) -> np.ndarray:
@@ -80,12 +92,14 @@ def plot_map(report: dict[str, Any], path: str | Path | None = None):
     plt = _pyplot()
     m = report["map"]
     kes, mls = np.array(m["ke"]), np.array(m["mu_lambda"])
-    stable = np.array(m["none_stable"], dtype=float)
+    classes = np.array([[_CLASS[v] for v in row] for row in m["verdicts"]], dtype=float)
     fig, ax = plt.subplots(figsize=(10, 5.5), constrained_layout=True)
-    ax.pcolormesh(_edges(kes), _edges(mls), stable, cmap=ListedColormap(["#f4b6b0", "#c8e6c9"]),
-                  vmin=0, vmax=1, shading="flat")
-    bep = np.array([np.nan if v is None else v for v in m["bep_mu_lambda_max"]])
-    ax.plot(kes, bep, color="C0", lw=2, label="BEP bound on mu*lam, eq. (6)")
+    ax.pcolormesh(_edges(kes), _edges(mls), classes,
+                  cmap=ListedColormap([color for color, _ in _CLASS_STYLE]),
+                  vmin=-0.5, vmax=len(_CLASS_STYLE) - 0.5, shading="flat")
+    curve = m["bep_curve"]
+    bep = np.array([np.nan if v is None else v for v in curve["mu_lambda_max"]])
+    ax.plot(curve["ke"], bep, color="C0", lw=2, label="BEP bound on mu*lam, eq. (6)")
     as_max = m["absolute_stability_mu_lambda_max"]
     if as_max is not None:
         ax.axhline(as_max, color="C1", ls="--", lw=1.5,
@@ -96,8 +110,9 @@ def plot_map(report: dict[str, Any], path: str | Path | None = None):
         ax.plot(v["ke"], v["mu_lambda"], "kx",
                 label="unstable inside the BEP region" if i == 0 else None)
     handles, _ = ax.get_legend_handles_labels()
-    handles += [Patch(color="#c8e6c9", label="no TDPC: stable contact"),
-                Patch(color="#f4b6b0", label="no TDPC: bounces or diverges")]
+    present = {_CLASS[v] for row in m["verdicts"] for v in row}
+    handles += [Patch(color=color, label=f"no TDPC: {label}")
+                for i, (color, label) in enumerate(_CLASS_STYLE) if i in present]
     _legend(ax, handles=handles)
     ax.set_xscale("log")
     ax.set_yscale("log")

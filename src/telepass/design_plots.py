@@ -6,26 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
-from telepass.analysis.bounds import bep_bound
 from telepass.analysis.criteria import llewellyn_eta, omega_grid
-from telepass.analysis.design import bep_limit
+from telepass.analysis.design import bep_limit_curve, has_closed_form
 from telepass.analysis.twoport import Chain, environment_impedance, hybrid, input_impedance
 from telepass.plots import _legend, _pyplot, _save, _title
 from telepass.scenario import Scenario
-
-
-def _has_closed_form(scenario: Scenario) -> bool:
-    return scenario.controller.type == "position-force" and scenario.controller.kp > 0
-
-
-def bound_curve(scenario: Scenario, ks: np.ndarray) -> np.ndarray:
-    """Largest BEP mu*lam for each K_e_max in `ks`: eq. (6) in closed form for position-force,
-    the numeric search (`bep_limit`, NaN where none is found) where no closed form exists."""
-    c = scenario.controller
-    if _has_closed_form(scenario):
-        return bep_bound(scenario.slave.mass, scenario.master.damping, scenario.slave.damping,
-                         c.kp, c.kv, ks)
-    return np.array([bep_limit(scenario, k) or np.nan for k in ks])
 
 
 def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = None,
@@ -36,10 +21,10 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
     form, 24 numeric searches otherwise).
     """
     plt = _pyplot()
-    closed = _has_closed_form(scenario)
+    closed = has_closed_form(scenario)
     ke_max = report["bounded_environment"]["ke_max"]
     ks = np.geomspace(ke_max / 50, ke_max * 50, n or (400 if closed else 24))
-    bounds = bound_curve(scenario, ks)
+    bounds = bep_limit_curve(scenario, ks)
     ml = report["mu_lambda"]
     fig, ax = plt.subplots(figsize=(9.5, 4.5), constrained_layout=True)
     guaranteed = report["bounded_environment"]["guaranteed_ke_max"]

@@ -18,7 +18,8 @@ def test_run_writes_metrics_timeseries_and_figures(tmp_path):
                                  "--out", str(out), "--format", "png", "--format", "svg"])
     assert result.exit_code == 0, result.output
     names = sorted(p.name for p in out.iterdir())
-    assert names == [".telepass-outputs.json", "figure-none.png", "figure-none.svg",
+    assert names == [".telepass-outputs.json", "figure-compare.png", "figure-compare.svg",
+                     "figure-none.png", "figure-none.svg",
                      "figure-standard.png", "figure-standard.svg", "metrics.json",
                      "timeseries-none.csv", "timeseries-standard.csv"]
     metrics = json.loads((out / "metrics.json").read_text())

@@ -33,22 +33,26 @@ def runs(short):
     return {p: telepass.simulate(short, p) for p in PRESETS}
 
 
-def _report(episodes=(1, 2, 1)):
+def _report(rebounds=(0, 1, 3)):
     """A small `telepass complementarity` report (the shape plot_energy/plot_map read)."""
     kes = [100.0, 1000.0, 10000.0]
 
     def preset(energy, n):
+        verdict = "stable" if n == 0 else ("decaying" if n == 1 else "bouncing")
         return {"damper_energy": energy, "contact": {"damper_energy": energy / 2},
-                "contact_episodes": [1, n]}
+                "rebounds": [0, n], "verdicts": ["stable", verdict]}
 
-    per_ke = [{"ke": k, "presets": {"none": preset(0.0, n), "standard": preset(1.0, 1),
-                                    "extended": preset(0.1 * (i + 1), 1)}}
-              for i, (k, n) in enumerate(zip(kes, episodes, strict=True))]
+    per_ke = [{"ke": k, "presets": {"none": preset(0.0, n), "standard": preset(1.0, 0),
+                                    "extended": preset(0.1 * (i + 1), 0)}}
+              for i, (k, n) in enumerate(zip(kes, rebounds, strict=True))]
     return {"scenario": "paper", "mu_lambda": 0.375, "fraction": 0.01,
             "fd_guaranteed_ke_max": 500.0, "instability_onset_ke": 1000.0,
             "extended_activation_ke": 1000.0, "per_ke": per_ke,
-            "map": {"ke": kes, "mu_lambda": [0.1, 1.0], "none_stable": [[1, 1, 0], [1, 0, 0]],
+            "map": {"ke": kes, "mu_lambda": [0.1, 1.0],
+                    "verdicts": [["stable", "decaying", "bouncing"],
+                                 ["no-contact", "bouncing", "diverged"]],
                     "bep_mu_lambda_max": [1.5, 0.2, None],
+                    "bep_curve": {"ke": kes, "mu_lambda_max": [1.5, 0.2, None]},
                     "absolute_stability_mu_lambda_max": 0.1268, "violations": []}}
 
 
@@ -105,8 +109,8 @@ def test_a_long_title_is_wrapped_inside_the_figure(short):
     assert "\n" in title.get_text()
 
 
-def test_contact_episodes_axis_has_integer_ticks():
-    fig = plot_energy(_report(episodes=(1, 2, 1)))
+def test_rebounds_axis_has_integer_ticks():
+    fig = plot_energy(_report(rebounds=(0, 1, 3)))
     ticks = fig.axes[1].get_yticks()
     assert len(ticks) >= 2
     np.testing.assert_array_equal(ticks, np.round(ticks))
@@ -164,3 +168,14 @@ def test_compare_of_none_only_has_no_tdpc_panels(tmp_path, runs):
     assert len(fig.axes) == 2
     assert [ln.get_label() for ln in fig.axes[0].get_lines()].count("none") == 1
     assert (tmp_path / "cmp.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_map_shows_each_verdict_class_present_and_no_contact_apart():
+    fig = plot_map(_report())
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert {"no TDPC: no contact (no evidence)", "no TDPC: stable contact",
+            "no TDPC: decaying rebounds", "no TDPC: bounces or diverges"} <= set(labels)
+    only_stable = _report()
+    only_stable["map"]["verdicts"] = [["stable"] * 3] * 2
+    labels = [t.get_text() for t in plot_map(only_stable).axes[0].get_legend().get_texts()]
+    assert "no TDPC: no contact (no evidence)" not in labels

@@ -10,8 +10,10 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 import scipy.optimize
 
+from telepass.analysis.bounds import bep_bound
 from telepass.analysis.criteria import Verdict, bep, llewellyn, raisbeck
 from telepass.analysis.twoport import Chain
 from telepass.errors import ScenarioError
@@ -101,3 +103,18 @@ def design_report(scenario: Scenario, ke_max: float | None = None) -> dict[str, 
                                 "passive": bep(chain, ke_max).holds,
                                 "guaranteed_ke_max": bep_guaranteed_ke_max(scenario)},
     }
+
+
+def has_closed_form(scenario: Scenario) -> bool:
+    """Whether eq. (6) gives the scenario's BEP bound in closed form (P-F with Kp > 0)."""
+    return scenario.controller.type == "position-force" and scenario.controller.kp > 0
+
+
+def bep_limit_curve(scenario: Scenario, ks: np.ndarray) -> np.ndarray:
+    """Largest BEP mu*lam for each K_e_max in `ks`: eq. (6) in closed form for position-force,
+    the numeric search (`bep_limit`, NaN where none is found) where no closed form exists."""
+    c = scenario.controller
+    if has_closed_form(scenario):
+        return bep_bound(scenario.slave.mass, scenario.master.damping, scenario.slave.damping,
+                         c.kp, c.kv, ks)
+    return np.array([bep_limit(scenario, k) or np.nan for k in ks])
