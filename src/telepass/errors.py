@@ -12,5 +12,10 @@ class ScenarioError(ValueError):
         self.source = source
         self.key = key
         self.problem = problem
-        where = f"{source}: {key}" if key else source
+        where = f"{_printable(source)}: {_printable(key)}" if key else _printable(source)
         super().__init__(f"{where}: {problem}")
+
+
+def _printable(text: str) -> str:
+    """`text`, or its repr when it holds a newline or another unprintable character."""
+    return text if text.isprintable() else repr(text)

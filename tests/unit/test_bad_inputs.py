@@ -76,6 +76,7 @@ CASES = [
     (None, ["run", "paper", "--set", "environment.segments.7.stiffness=1"],
      "--set: environment.segments.7: index out of range"),
     (None, ["run", "paper", "--set", "controller.kp"], "--set: controller.kp: expected KEY=VALUE"),
+    (None, ["run", "paper", "--set", "a\nb"], "--set: 'a\\nb': expected KEY=VALUE"),  # one line
     (None, ["run", "paper", "--tdpc", "fancy"], "--tdpc: unknown preset 'fancy'"),
     (None, ["run", "paper", "--format", "gif"], "--format: unknown figure format 'gif'"),
     (None, ["run", "paper", "--set", "environment.segments.1.stiffness=1e12"],
