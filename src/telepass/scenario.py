@@ -6,12 +6,31 @@ Unknown keys, wrong types, NaN/inf and out-of-range values are rejected by pydan
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+
+
+def _invertible(value: float) -> float:
+    """A number the build divides by: refused when its reciprocal overflows to inf."""
+    if value > 0 and math.isinf(1.0 / value):
+        raise ValueError("is too small to compute with (its reciprocal overflows to inf)")
+    return value
+
+
+def _squarable(value: float) -> float:
+    """A number the build squares: refused when its square overflows to inf."""
+    if math.isinf(value * value):
+        raise ValueError("is too large to compute with (its square overflows to inf)")
+    return value
+
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
+# Masses and the sample rate: the build uses their reciprocals (1/M, T = 1/rate) and squares.
+Representable = Annotated[float, Field(gt=0), AfterValidator(_invertible),
+                          AfterValidator(_squarable)]
 
 PRESET_NAMES = ("none", "standard", "extended-full", "extended", "extended-conservative")
 Preset = Literal["none", "standard", "extended-full", "extended", "extended-conservative"]
@@ -25,7 +44,7 @@ class _Strict(BaseModel):
 class Device(_Strict):
     """A 1-DOF rigid body with viscous friction, eq. (1)."""
 
-    mass: Positive  # kg
+    mass: Representable  # kg
     damping: NonNegative  # Ns/m
     initial_position: float = 0.0  # m
 
@@ -36,7 +55,7 @@ class Controller(_Strict):
     type: Literal["position-force", "position-position"] = "position-force"
     kp: NonNegative  # N/m
     kv: NonNegative  # Ns/m
-    position_scale: Positive  # mu
+    position_scale: Annotated[float, Field(gt=0), AfterValidator(_invertible)]  # mu; lam/mu
     force_scale: Positive  # lam
 
 
@@ -107,7 +126,8 @@ class Sensors(_Strict):
     """What the controller measures; all ideal by default. Noise is drawn from `seed`."""
 
     velocity: Literal["backward-difference", "measured"] = "backward-difference"
-    position_resolution: NonNegative = 0.0  # m, encoder step (positions quantised); 0: exact
+    # m, encoder step (positions quantised, q / step); 0: exact
+    position_resolution: Annotated[float, Field(ge=0), AfterValidator(_invertible)] = 0.0
     force_noise: NonNegative = 0.0  # N, std of Gaussian noise on each force sensor (F_h, F_e)
     force_bias: float = 0.0  # N, added to each force sensor
 
@@ -129,7 +149,7 @@ class Scenario(_Strict):
     name: str = Field(min_length=1)
     description: str = ""
     duration: Positive  # s
-    sample_rate: Positive = 1000.0  # Hz
+    sample_rate: Representable = 1000.0  # Hz
     master: Device
     slave: Device
     controller: Controller

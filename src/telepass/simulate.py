@@ -51,13 +51,13 @@ def plant_substeps(scenario: Scenario) -> int:
         "environment.damping": (s.damping + e.damping) / s.mass,
     }
     key = max(rates, key=rates.__getitem__)
-    needed = math.ceil(rates[key] / scenario.sample_rate / MAX_RATE_STEP)
-    if needed > MAX_SUBSTEPS:
+    steps = rates[key] / scenario.sample_rate / MAX_RATE_STEP
+    if not steps <= MAX_SUBSTEPS:  # also an overflowing (infinite) rate
         raise ScenarioError(f"scenario '{scenario.name}'", key,
-                            f"the plant mode of {rates[key]:.4g} rad/s needs {needed} RK4 steps "
-                            f"per sample period (limit {MAX_SUBSTEPS}); lower it or raise "
+                            f"the plant mode of {rates[key]:.4g} rad/s needs {steps:.4g} RK4 "
+                            f"steps per sample period (limit {MAX_SUBSTEPS}); lower it or raise "
                             "sample_rate")
-    return max(scenario.integrator.substeps, needed)
+    return max(scenario.integrator.substeps, math.ceil(steps))
 
 
 @lru_cache(maxsize=16)

@@ -90,6 +90,23 @@ CASES = [
     (None, ["sweep", "paper", "--grid", "controller.kv=1,2", "--scheduler", "x"], "--scheduler"),
     (None, ["complementarity", "paper", "--ke", "-1,100"], "--ke: values must be numbers > 0"),
     (None, ["complementarity", "paper", "--mu-lambda", "0:1:3"], "--mu-lambda: values must be"),
+    # Numbers the build cannot compute with: a reciprocal or a square that overflows to inf.
+    (("mass = 0.64", "mass = 1e-320"), ["run"],
+     "master.mass: is too small to compute with (its reciprocal overflows to inf)"),
+    (("mass = 0.61", "mass = 1e200"), ["run"],
+     "slave.mass: is too large to compute with (its square overflows to inf)"),
+    (("sample_rate = 1000.0", "sample_rate = 1e300"), ["run", "--set", "duration=1e-300"],
+     "sample_rate: is too large to compute with"),
+    (None, ["run", "paper", "--set", "controller.position_scale=1e-320"],
+     "--set: controller.position_scale: is too small to compute with"),
+    (None, ["run", "paper", "--set", "sensors.position_resolution=1e-320"],
+     "--set: sensors.position_resolution: is too small to compute with"),
+    (None, ["run", "paper", "--set", "slave.mass=1e-306"],  # K_e / M overflows: inf rad/s
+     "environment.segments.1.stiffness: the plant mode of inf rad/s"),
+    (None, ["design", "paper", "--set", "master.mass=1e-320"], "--set: master.mass: is too small"),
+    (None, ["sweep", "paper", "--grid", "slave.mass=1e-320,1"], "--grid: slave.mass: is too small"),
+    (None, ["complementarity", "paper", "--set", "sample_rate=1e-320"],
+     "--set: sample_rate: is too small to compute with"),
 ]
 
 
