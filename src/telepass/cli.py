@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from contextlib import contextmanager
 from pathlib import Path
@@ -24,11 +23,29 @@ from rich.progress import (
 )
 from rich.table import Table
 from rich.text import Text
+from typer.core import TyperGroup
 
+from telepass._version import __version__
 from telepass.errors import ScenarioError
+from telepass.jsontext import to_json
 from telepass.outputs import OutputDir
+from telepass.provenance import describe, runs
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+
+class _Group(TyperGroup):
+    """The telepass command group; it keeps the argument list as given, for the outputs."""
+
+    def parse_args(self, ctx: typer.Context, args: list[str]) -> list[str]:
+        ctx.meta.setdefault("telepass.command", ["telepass", *args])
+        return super().parse_args(ctx, args)
+
+
+def _command(ctx: typer.Context) -> list[str]:
+    """`["telepass", *arguments]` of this invocation (the `command` field of the outputs)."""
+    return list(ctx.meta["telepass.command"])
+
+
+app = typer.Typer(cls=_Group, add_completion=False, no_args_is_help=True,
                   help="Passivity-based bilateral telemanipulation: simulate, reproduce, "
                        "design, sweep, complementarity.")
 MAIN_JOB_PRESETS = ["none", "standard", "extended-full", "extended"]
@@ -64,8 +81,22 @@ def _formats(formats: list[str] | None) -> tuple[str, ...]:
     return chosen
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        print(f"telepass {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(version: Annotated[bool, typer.Option(
+        "--version", callback=_print_version, is_eager=True,
+        help="Print the telepass version and exit.")] = False) -> None:
+    pass
+
+
 @app.command()
 def run(
+    ctx: typer.Context,
     scenario: Annotated[str | None, typer.Argument(
         help="Built-in scenario name or TOML file. Default: the paper scenario with the "
              "presets none, standard, extended-full and extended.")] = None,
@@ -77,29 +108,32 @@ def run(
     as_json: Annotated[bool, typer.Option("--json", help="Print metrics.json.")] = False,
     fmt: FormatOption = None,
 ) -> None:
-    """Simulate a scenario: metrics.json, timeseries-<preset>.csv, figure-<preset>.png."""
+    """Simulate a scenario: metrics.json, timeseries-<label>.csv, figure-<label>.png."""
     from telepass.loading import load_scenario
     from telepass.simulate import simulate
+    from telepass.tdpc import resolve
 
     try:
         formats = _formats(fmt)
         sc = load_scenario(scenario or "paper", set_ or [])
         presets = tdpc or (MAIN_JOB_PRESETS if scenario is None else [sc.tdpc.preset])
+        labels = [resolve(sc.tdpc, p).label for p in presets]  # what each run is called
         directory = out or Path("telepass-out") / sc.name
-        target = OutputDir(directory).claim(
-            ["metrics.json", *(f"timeseries-{p}.csv" for p in presets),
-             *(f"figure-{p}.{ext}" for p in presets for ext in formats)])
-        results = {preset: simulate(sc, preset) for preset in presets}
+        target = OutputDir(directory, "run").claim(
+            ["metrics.json", *(f"timeseries-{label}.csv" for label in labels),
+             *(f"figure-{label}.{ext}" for label in labels for ext in formats)])
+        results = {label: simulate(sc, p) for label, p in zip(labels, presets, strict=True)}
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
-    metrics = {"scenario": sc.name, "runs": {p: r.metrics for p, r in results.items()}}
-    text = json.dumps(metrics, indent=2) + "\n"
+    metrics = describe({"runs": runs(results.values())}, sc, set_, _command(ctx))
+    text = to_json(metrics)
     try:
-        for preset, result in results.items():
-            target.write(f"timeseries-{preset}.csv", result.to_csv)
+        for label, result in results.items():
+            target.write(f"timeseries-{label}.csv", result.to_csv)
             for ext in formats:
-                target.write(f"figure-{preset}.{ext}", result.plot)
+                target.write(f"figure-{label}.{ext}", result.plot)
         target.write_text("metrics.json", text)
+        target.finish()
     except OSError as exc:
         raise _write_failed(directory, exc) from None
     if as_json:
@@ -132,6 +166,7 @@ def _print_runs(name: str, runs: dict[str, dict], directory: Path) -> None:
 
 @app.command()
 def reproduce(
+    ctx: typer.Context,
     out: Annotated[Path, typer.Option(help="Output directory.")] = Path("telepass-out/reproduce"),
     fmt: FormatOption = None,
 ) -> None:
@@ -139,7 +174,7 @@ def reproduce(
     from telepass.reproduce import reproduce as run_reproduce
 
     try:
-        claims = run_reproduce(out, _formats(fmt))
+        claims = run_reproduce(out, _formats(fmt), _command(ctx))
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
     except OSError as exc:
@@ -157,6 +192,7 @@ def reproduce(
 
 @app.command()
 def design(
+    ctx: typer.Context,
     scenario: Annotated[str, typer.Argument(help="Built-in scenario name or TOML file.")] = "paper",
     ke_max: Annotated[float | None, typer.Option(
         "--ke-max", help="Largest environment stiffness [N/m]. Default: the stiffest segment.")
@@ -175,7 +211,7 @@ def design(
         formats = _formats(fmt)
         sc = load_scenario(scenario, set_ or [])
         names = [f"design-{kind}.{ext}" for kind in ("bound", "re-zin", "eta") for ext in formats]
-        target = OutputDir(out).claim(names) if out is not None else None
+        target = OutputDir(out, "design").claim(names) if out is not None else None
         report = design_report(sc, ke_max)
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
@@ -188,10 +224,11 @@ def design(
                 target.write(f"design-bound.{ext}", lambda p: plot_bound_map(sc, report, p))
                 target.write(f"design-re-zin.{ext}", lambda p: plot_re_zin(sc, ke, p))
                 target.write(f"design-eta.{ext}", lambda p: plot_eta(sc, p))
+            target.finish()
         except OSError as exc:
             raise _write_failed(out, exc) from None
     if as_json:
-        sys.stdout.write(json.dumps(report, indent=2) + "\n")
+        sys.stdout.write(to_json(describe(report, sc, set_, _command(ctx))))
         return
     _print_design(sc.name, report, out)
 
@@ -260,6 +297,7 @@ ExecutorOptions = (
 
 @app.command()
 def sweep(
+    ctx: typer.Context,
     scenario: Annotated[str, typer.Argument(help="Built-in scenario name or TOML file.")] = "paper",
     grid: Annotated[list[str] | None, typer.Option(
         "--grid", help="KEY=SPEC with SPEC start:stop:count, start:stop:countlog or a,b,c "
@@ -292,9 +330,10 @@ def sweep(
         sc = load_scenario(scenario, set_ or [])
         directory = out or Path("telepass-out") / f"sweep-{sc.name}"
         executor = make_executor(workers, scheduler)
-        with _progress_bar(f"sweep {sc.name}") as progress:
-            ds = run_sweep(sc, axes, tdpc, executor=executor, out=directory,
-                           keep_timeseries=keep_timeseries, progress=progress)
+        with _progress_bar(f"sweep {sc.name}") as progress:  # the sweep applies --set itself
+            ds = run_sweep(scenario, axes, tdpc, executor=executor, out=directory,
+                           keep_timeseries=keep_timeseries, progress=progress,
+                           overrides=set_ or [], command=_command(ctx))
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
     except OSError as exc:
@@ -310,6 +349,7 @@ def sweep(
 
 @app.command()
 def complementarity(
+    ctx: typer.Context,
     scenario: Annotated[str, typer.Argument(help="Built-in scenario name or TOML file.")] = "paper",
     ke: Annotated[str | None, typer.Option(
         "--ke", help="Wall stiffnesses [N/m], a SPEC as in sweep --grid. "
@@ -340,7 +380,7 @@ def complementarity(
         formats = _formats(fmt)
         sc = load_scenario(scenario, set_ or [])
         directory = out or Path("telepass-out") / f"complementarity-{sc.name}"
-        target = OutputDir(directory).claim(
+        target = OutputDir(directory, "complementarity").claim(
             ["complementarity.json", "summary.md",
              *(f"complementarity-{kind}.{ext}" for kind in ("energy", "map") for ext in formats)])
         executor = make_executor(workers, scheduler)
@@ -350,7 +390,7 @@ def complementarity(
         raise _fail(str(exc), 2) from None
     except KeyboardInterrupt:
         raise _fail("interrupted", 130) from None
-    text = json.dumps(report, indent=2) + "\n"
+    text = to_json(describe(report, sc, set_, _command(ctx)))
     summary = summary_markdown(report)
     try:
         for ext in formats:
@@ -358,6 +398,7 @@ def complementarity(
                 target.write(f"complementarity-{kind}.{ext}", lambda p, plot=plot: plot(report, p))
         target.write_text("summary.md", summary)
         target.write_text("complementarity.json", text)
+        target.finish()
     except OSError as exc:
         raise _write_failed(directory, exc) from None
     if as_json:

@@ -22,6 +22,7 @@ from telepass.analysis.design import absolute_stability_limit, bep_guaranteed_ke
 from telepass.errors import ScenarioError
 from telepass.grid import Point, check_points, parse_spec
 from telepass.loading import load_scenario
+from telepass.provenance import preset_options
 from telepass.scenario import Scenario
 from telepass.sweeps import metric_columns, run_points
 
@@ -129,6 +130,7 @@ def complementarity(scenario: Scenario | str, ke: list[float] | str | None = Non
                 "bep_mu_lambda_max": bep,
                 "absolute_stability_mu_lambda_max": absolute_stability_limit(base),
                 "violations": violations},
+        "tdpc_options": preset_options(base, PRESETS),
     }
 
 

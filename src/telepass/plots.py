@@ -61,7 +61,7 @@ def plot_run(result: Result, path: str | Path | None = None):
         ax.legend(loc="upper right", fontsize=8)
         ax.grid(alpha=0.3)
     stiff = ", ".join(f"{s.stiffness:g} N/m from {s.start:g} s" for s in sc.environment.segments)
-    title = f"{sc.name}: TDPC preset '{result.tdpc.preset}' (wall {stiff})"
+    title = f"{sc.name}: TDPC preset '{result.tdpc.label}' (wall {stiff})"
     if result.diverged:
         title += f" - DIVERGED at {result.metrics['diverged_at']:.3f} s"
     fig.suptitle(title, fontsize=10)

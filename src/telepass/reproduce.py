@@ -6,16 +6,18 @@ verdicts are computed here from the runs, and `summary.md` shows statement, meas
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from telepass.hardware_effects import hardware_markdown, hardware_runs
+from telepass import provenance
+from telepass.hardware_effects import CONDITIONS, hardware_markdown, hardware_runs
+from telepass.jsontext import to_json
 from telepass.loading import load_scenario
 from telepass.outputs import OutputDir
 from telepass.plots import plot_balances
 from telepass.result import Result
 from telepass.simulate import simulate
+from telepass.tdpc import resolve
 
 FIGURE_PRESETS = {"fig4": "none", "fig5": "standard", "fig6": "extended-full", "fig7": "extended"}
 FIG3_BALANCES = {"standard": "eq. (8), no device dynamics",
@@ -129,25 +131,34 @@ def summary_markdown(claims: list[Claim], extra: list[str] | None = None) -> str
     return "\n".join(lines) + "\n"
 
 
-def reproduce(out: Path, formats: tuple[str, ...] = ("png",)) -> list[Claim]:
-    """Run Fig. 3 and Figs. 4-7, write figures, metrics.json and summary.md into `out`."""
+def reproduce(out: Path, formats: tuple[str, ...] = ("png",),
+              command: list[str] | None = None) -> list[Claim]:
+    """Run Fig. 3 and Figs. 4-7, write figures, metrics.json and summary.md into `out`.
+
+    `command` (the command line; None from Python) is recorded in metrics.json.
+    """
+    paper = load_scenario("paper")
+    labels = {fig: resolve(paper.tdpc, preset).label for fig, preset in FIGURE_PRESETS.items()}
     figures = [f"figure-fig3.{fmt}" for fmt in formats] + [
-        f"figure-{fig}-{preset}.{fmt}" for fig, preset in FIGURE_PRESETS.items()
-        for fmt in formats]
-    directory = OutputDir(out).claim([*figures, "metrics.json", "summary.md"])
+        f"figure-{fig}-{labels[fig]}.{fmt}" for fig in FIGURE_PRESETS for fmt in formats]
+    directory = OutputDir(out, "reproduce").claim([*figures, "metrics.json", "summary.md"])
     balances = fig3_runs()
     runs = section6_runs()
     for fmt in formats:
         directory.write(f"figure-fig3.{fmt}", lambda p: plot_balances(
             list(balances.values()), list(FIG3_BALANCES.values()), p))
         for fig, result in runs.items():
-            directory.write(f"figure-{fig}-{result.tdpc.preset}.{fmt}", result.plot)
+            directory.write(f"figure-{fig}-{result.tdpc.label}.{fmt}", result.plot)
     claims = fig3_claims(balances) + section6_claims(runs)
     hardware = hardware_runs()
-    metrics = {"fig3": {p: r.metrics for p, r in balances.items()},
-               **{fig: {"preset": r.tdpc.preset, **r.metrics} for fig, r in runs.items()},
-               "hardware": {name: {p: r.metrics for p, r in by_preset.items()}
-                            for name, by_preset in hardware.items()}}
-    directory.write_text("metrics.json", json.dumps(metrics, indent=2) + "\n")
+    metrics = provenance.describe({
+        "fig3_scenario": provenance.document(next(iter(balances.values())).scenario),
+        "fig3": provenance.runs(balances.values()),
+        **{fig: {"preset": r.tdpc.preset, **provenance.run_entry(r)} for fig, r in runs.items()},
+        "hardware_overrides": CONDITIONS,
+        "hardware": {name: provenance.runs(by_preset.values())
+                     for name, by_preset in hardware.items()}}, paper, None, command)
+    directory.write_text("metrics.json", to_json(metrics))
     directory.write_text("summary.md", summary_markdown(claims, hardware_markdown(hardware)))
+    directory.finish()
     return claims

@@ -13,7 +13,7 @@ from telepass.kernel import SIGNALS, VELOCITY_BACKWARD, VELOCITY_MEASURED, run_k
 from telepass.loading import load_scenario
 from telepass.models import setpoint
 from telepass.result import Result
-from telepass.scenario import PRESET_NAMES, ConstantSetpoint, Scenario, SineSetpoint
+from telepass.scenario import ConstantSetpoint, Scenario, SineSetpoint
 from telepass.tdpc import kernel_parameters, resolve
 
 # Largest (rate x RK4 step): keeps the plant integration accurate, far inside RK4's stability.
@@ -25,10 +25,7 @@ def simulate(scenario: Scenario | str, tdpc: str | None = None) -> Result:
     """Run one scenario; `tdpc` (a preset name) replaces the scenario's preset."""
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
-    if tdpc is not None and tdpc not in PRESET_NAMES:
-        raise ScenarioError("--tdpc", None, f"unknown preset {tdpc!r} (presets: "
-                            f"{', '.join(PRESET_NAMES)})")
-    options = resolve(scenario.tdpc, tdpc)
+    options = resolve(scenario.tdpc, tdpc)  # refuses an unknown preset
     n = scenario.n_samples
     out = np.zeros((len(SIGNALS), n + 1))
     n_valid = run_kernel(*kernel_inputs(scenario, options), out)

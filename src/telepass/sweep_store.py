@@ -4,7 +4,9 @@
 chunk file appears only complete (written to a temporary name, then renamed), so after any
 interruption the chunks on disk are exactly the finished ones, and the same command resumes
 with the rest. A directory that holds another sweep, or files of the same names that telepass
-did not write (`telepass.outputs`), is refused: nothing there is overwritten.
+did not write (`telepass.outputs`), is refused: nothing there is overwritten. Which sweep it is
+goes by IDENTITY; the provenance fields of the manifest (the command, the overrides given) are
+rewritten by each run, so a resume with other `--workers` is the same sweep.
 """
 
 from __future__ import annotations
@@ -16,20 +18,22 @@ from typing import Any
 import numpy as np
 
 from telepass.errors import ScenarioError
+from telepass.jsontext import finite, to_json
 from telepass.outputs import OutputDir, write_atomically
 
 MANIFEST = "sweep.json"
 CHUNKS = "chunks"
 FORMAT = "telepass-sweep/1"
+IDENTITY = ("format", "scenario", "grid", "tdpc", "keep_timeseries")  # what makes the sweep
 
 
 class SweepStore:
-    """Finished chunks of one sweep in `directory`, checked against its manifest."""
+    """Finished chunks of one sweep in `output_dir`, checked against its manifest."""
 
-    def __init__(self, directory: Path, manifest: dict[str, Any], outputs: list[str]):
-        self.directory = Path(directory)
+    def __init__(self, output_dir: OutputDir, manifest: dict[str, Any], outputs: list[str]):
+        self.directory = output_dir.path
         self.manifest = {"format": FORMAT, **manifest}
-        self.output_dir = OutputDir(directory)
+        self.output_dir = output_dir
         self.outputs = outputs
 
     def open(self) -> None:
@@ -48,8 +52,7 @@ class SweepStore:
             if _canonical(found) != _canonical(self.manifest):
                 raise ScenarioError("--out", None, f"{d} holds a different sweep (scenario, "
                                     "grid or presets differ); choose another --out to keep it")
-        else:
-            self.output_dir.write_text(MANIFEST, json.dumps(self.manifest, indent=1) + "\n")
+        self.output_dir.write_text(MANIFEST, to_json(self.manifest))
         self.output_dir.remember(CHUNKS)
         (d / CHUNKS).mkdir(exist_ok=True)
         for stale in (d / CHUNKS).glob(".*.tmp.npz"):  # ours, from a killed write
@@ -83,4 +86,4 @@ def _savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
 
 
 def _canonical(manifest: dict[str, Any]) -> str:
-    return json.dumps(manifest, sort_keys=True)
+    return json.dumps(finite({key: manifest.get(key) for key in IDENTITY}), sort_keys=True)

@@ -25,6 +25,7 @@ from telepass.kernel import SIGNALS
 from telepass.loading import load_scenario
 from telepass.metrics import flatten, metric_unit, metrics_dict, row_length
 from telepass.outputs import OutputDir
+from telepass.provenance import Overrides, header, netcdf_attrs, preset_options
 from telepass.result import UNITS
 from telepass.scenario import Scenario
 from telepass.sweep_store import SweepStore
@@ -73,8 +74,9 @@ def run_chunk(task: ChunkTask) -> tuple[int, dict[str, np.ndarray]]:
     return task.index, arrays
 
 
-def run_points(base: Scenario, points: list[Point], executor=None, out: Path | None = None,
-               manifest: dict[str, Any] | None = None, keep_timeseries: bool = False,
+def run_points(base: Scenario, points: list[Point], executor=None,
+               out: OutputDir | None = None, manifest: dict[str, Any] | None = None,
+               keep_timeseries: bool = False,
                progress: Progress | None = None) -> dict[str, np.ndarray]:
     """Run every point; returns {"values": (points x columns), "series"?: (points x ...)}.
 
@@ -119,15 +121,18 @@ def run_points(base: Scenario, points: list[Point], executor=None, out: Path | N
 def sweep(scenario: Scenario | str, grid: dict[str, list[Any] | str],
           tdpc: list[str] | None = None, executor: LocalExecutor | DaskExecutor | None = None,
           out: str | Path | None = None, keep_timeseries: bool = False,
-          progress: Progress | None = None) -> xr.Dataset:
+          progress: Progress | None = None, overrides: Overrides = None,
+          command: list[str] | None = None) -> xr.Dataset:
     """Sweep `scenario` over the Cartesian product of `grid` and the presets `tdpc`.
 
     `grid` maps a scenario key to a list of values or a spec string (`"100:10000:20log"`);
     `tdpc` defaults to the scenario's own preset. Returns an xarray Dataset with one dimension
-    per grid key and `tdpc`; with `out`, also writes `sweep.nc` and `sweep.csv` there and
-    resumes a sweep that was interrupted.
+    per grid key and `tdpc` (labelled by `TdpcOptions.label`); with `out`, also writes
+    `sweep.nc` and `sweep.csv` there and resumes a sweep that was interrupted. `overrides`
+    (as for `load_scenario`) are applied to `scenario` and, with `command` (the command line;
+    None from Python), recorded in the outputs (`telepass.provenance`).
     """
-    base = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    base = load_scenario(scenario, overrides)
     axes = {k: parse_spec(k, v) if isinstance(v, str) else list(v) for k, v in grid.items()}
     presets = list(tdpc) if tdpc else [base.tdpc.preset]
     check_axes(base, axes, presets)
@@ -136,24 +141,29 @@ def sweep(scenario: Scenario | str, grid: dict[str, list[Any] | str],
                             "for every run (they are swept)")
     points = grid_points(axes, presets)
     check_points(base, points)
-    manifest = {"scenario": base.model_dump(), "grid": axes, "tdpc": presets,
-                "keep_timeseries": keep_timeseries}
-    directory = Path(out) if out is not None else None
-    merged = run_points(base, points, executor, directory, manifest, keep_timeseries, progress)
-    ds = to_dataset(base, axes, presets, merged)
-    if directory is not None:
-        write_outputs(directory, ds, list(axes), points, merged["values"], base)
+    options = preset_options(base, presets)
+    labels = {preset: o["label"] for preset, o in options.items()}
+    described = {**header(base, overrides, command),
+                 "tdpc_options": {o["label"]: o for o in options.values()}}
+    manifest = {**described, "grid": axes, "tdpc": presets, "keep_timeseries": keep_timeseries}
+    target = OutputDir(out, "sweep") if out is not None else None
+    merged = run_points(base, points, executor, target, manifest, keep_timeseries, progress)
+    ds = to_dataset(base, axes, list(labels.values()), merged, netcdf_attrs(described))
+    if target is not None:
+        write_outputs(target, ds, list(axes), points, merged["values"], base, labels)
+        target.finish()
     return ds
 
 
-def to_dataset(base: Scenario, axes: dict[str, list[Any]], presets: list[str],
-               merged: dict[str, np.ndarray]) -> xr.Dataset:
+def to_dataset(base: Scenario, axes: dict[str, list[Any]], labels: list[str],
+               merged: dict[str, np.ndarray], provenance: dict[str, Any]) -> xr.Dataset:
+    """The Dataset; `labels` name the runs along `tdpc`, `provenance` goes into its attrs."""
     import xarray as xr
 
     dims = [*axes, "tdpc"]
-    shape = [len(v) for v in axes.values()] + [len(presets)]
+    shape = [len(v) for v in axes.values()] + [len(labels)]
     coords: dict[str, Any] = {k: np.asarray(v) for k, v in axes.items()}
-    coords["tdpc"] = np.asarray(presets)
+    coords["tdpc"] = np.asarray(labels)
     data = {}
     for j, (name, kind) in enumerate(metric_columns(base).items()):
         column = merged["values"][:, j].reshape(shape)
@@ -167,15 +177,14 @@ def to_dataset(base: Scenario, axes: dict[str, list[Any]], presets: list[str],
         for i, name in enumerate(SIGNALS):
             data[name] = xr.Variable([*dims, "time"], series[..., i, :],
                                      attrs={"units": UNITS[name]})
-    attrs = {"scenario": base.name, "scenario_json": base.model_dump_json(),
-             "title": f"telepass sweep of '{base.name}' over {', '.join(dims)}"}
+    attrs = {"title": f"telepass sweep of '{base.name}' over {', '.join(dims)}", **provenance}
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
-def write_outputs(directory: Path, ds: xr.Dataset, keys: list[str], points: list[Point],
-                  values: np.ndarray, base: Scenario) -> None:
-    """`sweep.nc` (the Dataset, NetCDF-4) and `sweep.csv` (one row per point), atomically."""
-    out = OutputDir(directory)
+def write_outputs(out: OutputDir, ds: xr.Dataset, keys: list[str], points: list[Point],
+                  values: np.ndarray, base: Scenario, labels: dict[str, str]) -> None:
+    """`sweep.nc` (the Dataset, NetCDF-4) and `sweep.csv` (one row per point, the run's
+    label in the `tdpc` column), atomically."""
     out.write("sweep.nc", lambda p: ds.to_netcdf(p, engine="netcdf4"))
     kinds = metric_columns(base)
     header = [*keys, "tdpc", *kinds]
@@ -185,7 +194,7 @@ def write_outputs(directory: Path, ds: xr.Dataset, keys: list[str], points: list
             writer = csv.writer(fh)
             writer.writerow(header)
             for (overrides, preset), row in zip(points, values, strict=True):
-                cells = [_cell(v) for v in overrides.values()] + [preset]
+                cells = [_cell(v) for v in overrides.values()] + [labels[preset]]
                 cells += [_cell(_typed(v, kind)) for v, kind in zip(row, kinds.values(),
                                                                     strict=True)]
                 writer.writerow(cells)

@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
+from telepass.errors import ScenarioError
 from telepass.scenario import Scenario, Tdpc
 
 NEVER, ALWAYS, WHEN_NEGATIVE = 0, 1, 2
@@ -35,6 +36,8 @@ PRESETS: dict[str, dict[str, object]] = {
                               "master_dissipation": "when-negative",
                               "slave_dissipation": "when-negative", "energy_scaling": True},
 }
+# The [tdpc] keys that refine a preset, in the order a label names them.
+REFINEMENTS = ("device_dynamics", "master_dissipation", "slave_dissipation", "energy_scaling")
 
 
 @dataclass(frozen=True)
@@ -54,6 +57,24 @@ class TdpcOptions:
     def as_dict(self) -> dict[str, object]:
         return asdict(self)
 
+    @property
+    def label(self) -> str:
+        """What ran, as a name: the preset's, or `<preset>+<key>=<value>` per refined key.
+
+        A key counts when it differs from the preset's own value (REFINEMENTS order), e.g.
+        `standard+device_dynamics=true`; `none` has no balance to refine and stays `none`.
+        """
+        own = PRESETS[self.preset]
+        if not own["enabled"]:
+            return self.preset
+        changed = [f"{key}={_text(getattr(self, key))}" for key in REFINEMENTS
+                   if getattr(self, key) != own[key]]
+        return "+".join([self.preset, *changed])
+
+
+def _text(value: object) -> str:
+    return ("true" if value else "false") if isinstance(value, bool) else str(value)
+
 
 def resolve(section: Tdpc, preset: str | None = None) -> TdpcOptions:
     """Options from a scenario's [tdpc] section; `preset` replaces the section's preset.
@@ -61,10 +82,12 @@ def resolve(section: Tdpc, preset: str | None = None) -> TdpcOptions:
     Explicit fine-grained keys in the section refine the preset (except under `none`).
     """
     name = preset or section.preset
+    if name not in PRESETS:
+        raise ScenarioError("--tdpc", None, f"unknown preset {name!r} (presets: "
+                            f"{', '.join(PRESETS)})")
     options = dict(PRESETS[name])
     if options["enabled"]:
-        for key in ("device_dynamics", "master_dissipation", "slave_dissipation",
-                    "energy_scaling"):
+        for key in REFINEMENTS:
             value = getattr(section, key)
             if value is not None:
                 options[key] = value

@@ -1,5 +1,8 @@
 """Every bad input, on every command: one line on stderr naming the file (or option), the key
-and the problem; exit code 2; no traceback; nothing written."""
+and the problem; exit code 2; no traceback; nothing written. A value telepass can compute with
+but whose dynamics overflow is no bad input: the run is flagged diverged, the JSON is valid."""
+
+import json
 
 import pytest
 from typer.testing import CliRunner
@@ -138,3 +141,32 @@ def test_bad_input(tmp_path, edit, args, words):
 
 def test_there_are_at_least_30_cases():
     assert len(CASES) >= 30
+
+
+def _strict_json(text: str):
+    def refuse(constant):
+        raise AssertionError(f"not JSON: {constant}")
+    return json.loads(text, parse_constant=refuse)
+
+
+# (arguments, the label of a run that must be flagged diverged)
+OVERFLOWING = [
+    (["run", "--set", "tdpc.alpha=1e300", "--set", 'tdpc.max_damping="none"'], "standard"),
+    (["run", "paper", "--tdpc", "none", "--set", "controller.kp=1e308"], "none"),
+    (["run", "paper", "--tdpc", "extended", "--set", "human.setpoint.amplitude=1e308"],
+     "extended"),
+    (["run", "paper", "--tdpc", "standard", "--set", "master.initial_position=1e308"],
+     "standard"),
+    (["run", "paper", "--tdpc", "extended", "--set", "sensors.force_bias=1e308"], "extended"),
+    (["run", "paper", "--tdpc", "none", "--set", "environment.wall_position=1e300"], "none"),
+]
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # plotting 1e308 N
+@pytest.mark.parametrize(("args", "label"), OVERFLOWING)
+def test_overflowing_runs_are_flagged_diverged_and_write_valid_json(tmp_path, args, label):
+    result = runner.invoke(app, [*args, "--json", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    printed = _strict_json(result.stdout)
+    assert printed == _strict_json((tmp_path / "metrics.json").read_text())
+    assert printed["runs"][label]["diverged"] is True

@@ -22,7 +22,7 @@ def test_run_writes_metrics_timeseries_and_figures(tmp_path):
                      "figure-standard.png", "figure-standard.svg", "metrics.json",
                      "timeseries-none.csv", "timeseries-standard.csv"]
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["scenario"] == "paper"
+    assert metrics["scenario"]["name"] == "paper"
     assert list(metrics["runs"]) == ["standard", "none"]
     assert "standard" in result.output
 
