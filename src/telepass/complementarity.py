@@ -31,6 +31,7 @@ from telepass.contact import VERDICTS, is_unstable
 from telepass.errors import ScenarioError
 from telepass.grid import Point, check_points, parse_spec
 from telepass.loading import load_scenario
+from telepass.provenance import preset_options
 from telepass.scenario import Scenario
 from telepass.sweeps import metric_columns, run_points
 
@@ -195,6 +196,7 @@ def complementarity(scenario: Scenario | str, ke: list[float] | str | None = Non
                 "bep_mu_lambda_max": bep, "bep_curve": _bep_curve(base, kes, bep),
                 "absolute_stability_mu_lambda_max": absolute_stability_limit(base),
                 "violations": violations, "no_contact": no_contact},
+        "tdpc_options": preset_options(base, PRESETS),
     }
 
 

@@ -103,7 +103,7 @@ def plot_run(result: Result, path: str | Path | None = None):
         _legend(ax)
         ax.grid(alpha=0.3)
         ax.title.set_fontsize(9)
-    title = f"{result.scenario.name}: TDPC preset '{result.tdpc.preset}' (wall {_walls(result)})"
+    title = f"{result.scenario.name}: TDPC preset '{result.tdpc.label}' (wall {_walls(result)})"
     if result.diverged:
         title += f" - DIVERGED at {result.metrics['diverged_at']:.3f} s"
     _title(fig, title)

@@ -1,5 +1,8 @@
 """Every bad input, on every command: one line on stderr naming the file (or option), the key
-and the problem; exit code 2; no traceback; nothing written."""
+and the problem; exit code 2; no traceback; nothing written. A value telepass can compute with
+but whose dynamics overflow is no bad input: the run is flagged diverged, the JSON is valid."""
+
+import json
 
 import pytest
 from typer.testing import CliRunner
@@ -76,6 +79,7 @@ CASES = [
     (None, ["run", "paper", "--set", "environment.segments.7.stiffness=1"],
      "--set: environment.segments.7: index out of range"),
     (None, ["run", "paper", "--set", "controller.kp"], "--set: controller.kp: expected KEY=VALUE"),
+    (None, ["run", "paper", "--set", "a\nb"], "--set: 'a\\nb': expected KEY=VALUE"),  # one line
     (None, ["run", "paper", "--tdpc", "fancy"], "--tdpc: unknown preset 'fancy'"),
     (None, ["run", "paper", "--format", "gif"], "--format: unknown figure format 'gif'"),
     (None, ["run", "paper", "--set", "environment.segments.1.stiffness=1e12"],
@@ -89,6 +93,23 @@ CASES = [
     (None, ["sweep", "paper", "--grid", "controller.kv=1,2", "--scheduler", "x"], "--scheduler"),
     (None, ["complementarity", "paper", "--ke", "-1,100"], "--ke: values must be numbers > 0"),
     (None, ["complementarity", "paper", "--mu-lambda", "0:1:3"], "--mu-lambda: values must be"),
+    # Numbers the build cannot compute with: a reciprocal or a square that overflows to inf.
+    (("mass = 0.64", "mass = 1e-320"), ["run"],
+     "master.mass: is too small to compute with (its reciprocal overflows to inf)"),
+    (("mass = 0.61", "mass = 1e200"), ["run"],
+     "slave.mass: is too large to compute with (its square overflows to inf)"),
+    (("sample_rate = 1000.0", "sample_rate = 1e300"), ["run", "--set", "duration=1e-300"],
+     "sample_rate: is too large to compute with"),
+    (None, ["run", "paper", "--set", "controller.position_scale=1e-320"],
+     "--set: controller.position_scale: is too small to compute with"),
+    (None, ["run", "paper", "--set", "sensors.position_resolution=1e-320"],
+     "--set: sensors.position_resolution: is too small to compute with"),
+    (None, ["run", "paper", "--set", "slave.mass=1e-306"],  # K_e / M overflows: inf rad/s
+     "environment.segments.1.stiffness: the plant mode of inf rad/s"),
+    (None, ["design", "paper", "--set", "master.mass=1e-320"], "--set: master.mass: is too small"),
+    (None, ["sweep", "paper", "--grid", "slave.mass=1e-320,1"], "--grid: slave.mass: is too small"),
+    (None, ["complementarity", "paper", "--set", "sample_rate=1e-320"],
+     "--set: sample_rate: is too small to compute with"),
 ]
 
 
@@ -120,3 +141,32 @@ def test_bad_input(tmp_path, edit, args, words):
 
 def test_there_are_at_least_30_cases():
     assert len(CASES) >= 30
+
+
+def _strict_json(text: str):
+    def refuse(constant):
+        raise AssertionError(f"not JSON: {constant}")
+    return json.loads(text, parse_constant=refuse)
+
+
+# (arguments, the label of a run that must be flagged diverged)
+OVERFLOWING = [
+    (["run", "--set", "tdpc.alpha=1e300", "--set", 'tdpc.max_damping="none"'], "standard"),
+    (["run", "paper", "--tdpc", "none", "--set", "controller.kp=1e308"], "none"),
+    (["run", "paper", "--tdpc", "extended", "--set", "human.setpoint.amplitude=1e308"],
+     "extended"),
+    (["run", "paper", "--tdpc", "standard", "--set", "master.initial_position=1e308"],
+     "standard"),
+    (["run", "paper", "--tdpc", "extended", "--set", "sensors.force_bias=1e308"], "extended"),
+    (["run", "paper", "--tdpc", "none", "--set", "environment.wall_position=1e300"], "none"),
+]
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # plotting 1e308 N
+@pytest.mark.parametrize(("args", "label"), OVERFLOWING)
+def test_overflowing_runs_are_flagged_diverged_and_write_valid_json(tmp_path, args, label):
+    result = runner.invoke(app, [*args, "--json", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    printed = _strict_json(result.stdout)
+    assert printed == _strict_json((tmp_path / "metrics.json").read_text())
+    assert printed["runs"][label]["diverged"] is True
