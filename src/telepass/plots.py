@@ -61,6 +61,22 @@ def _shade_segments(ax, result: Result, label: bool = False) -> None:
                    label="segment boundary" if label and i == 0 else None)
 
 
+VERDICT_COLORS = {"stable": "C2", "decaying": "C8", "bouncing": "C3", "diverged": "C3"}
+
+
+def _mark_presses(ax, result: Result) -> None:
+    """Shade each press (telepass.contact) and write its verdict and rebounds above it."""
+    # a press that spans a segment boundary is listed in both segments: draw it once
+    presses = {(p["start"], p["end"]): p for seg in result.metrics["segments"]
+               for p in seg.get("presses", [])}
+    for (start, end), press in presses.items():
+        color = VERDICT_COLORS[press["verdict"]]
+        ax.axvspan(start, end, color=color, alpha=0.12, lw=0)
+        text = press["verdict"] + (f" ({press['rebounds']})" if press["rebounds"] else "")
+        ax.text((start + end) / 2, 0.97, text, color=color, fontsize=8, ha="center",
+                va="top", transform=ax.get_xaxis_transform())
+
+
 def _walls(result: Result) -> str:
     return ", ".join(f"{s.stiffness:g} N/m from {s.start:g} s"
                      for s in result.scenario.environment.segments)
@@ -82,7 +98,8 @@ def plot_run(result: Result, path: str | Path | None = None):
     ax.plot(result.t, result.q_s, label="$q_s$ slave")
     ax.axhline(result.scenario.environment.wall_position, color="k", lw=1, ls="--",
                label="wall $q_w$")
-    ax.set(ylabel="position [m]", title="positions")
+    _mark_presses(ax, result)
+    ax.set(ylabel="position [m]", title="positions; presses shaded with their contact verdict")
     ax = axes[1]
     ax.plot(result.t, result.F_m, label="$F_m$ to the user")
     ax.plot(result.t, result.F_e, label="$F_e$ environment")

@@ -15,7 +15,7 @@ from telepass.hardware_effects import CONDITIONS, hardware_markdown, hardware_ru
 from telepass.jsontext import to_json
 from telepass.loading import load_scenario
 from telepass.outputs import OutputDir
-from telepass.plots import plot_balances
+from telepass.plots import plot_balances, plot_compare
 from telepass.result import Result
 from telepass.simulate import simulate
 from telepass.tdpc import resolve
@@ -174,7 +174,7 @@ def reproduce(out: Path, formats: tuple[str, ...] = ("png",),
     """
     paper = load_scenario("paper")
     labels = {fig: resolve(paper.tdpc, preset).label for fig, preset in FIGURE_PRESETS.items()}
-    figures = [f"figure-fig3.{fmt}" for fmt in formats] + [
+    figures = [f"figure-{name}.{fmt}" for name in ("fig3", "compare") for fmt in formats] + [
         f"figure-{fig}-{labels[fig]}.{fmt}" for fig in FIGURE_PRESETS for fmt in formats]
     directory = OutputDir(out, "reproduce").claim([*figures, "metrics.json", "summary.md"])
     balances = fig3_runs()
@@ -184,6 +184,8 @@ def reproduce(out: Path, formats: tuple[str, ...] = ("png",),
             list(balances.values()), list(FIG3_BALANCES.values()), p))
         for fig, result in runs.items():
             directory.write(f"figure-{fig}-{result.tdpc.label}.{fmt}", result.plot)
+        directory.write(f"figure-compare.{fmt}", lambda p: plot_compare(
+            {r.tdpc.label: r for r in runs.values()}, p))
     claims = fig3_claims(balances) + section6_claims(runs)
     hardware = hardware_runs()
     metrics = provenance.describe({

@@ -73,6 +73,13 @@ def test_reproduce_writes_figures_and_a_summary(tmp_path):
     assert all(c.holds for c in claims), [c for c in claims if not c.holds]
     names = {p.name for p in tmp_path.iterdir()}
     assert {"summary.md", "metrics.json", "figure-fig3.png", "figure-fig4-none.png",
-            "figure-fig7-extended.png"} <= names
+            "figure-fig7-extended.png", "figure-compare.png"} <= names
     summary = (tmp_path / "summary.md").read_text()
     assert f"{len(claims)} of {len(claims)} statements hold" in summary
+    # the transparency cost: standard's damper is most of what the operator feels in free
+    # space (64 %, README), extended's a few per cent
+    table = summary.split("## Transparency cost of each preset")[1]
+    rows = {line.split(" | ")[1]: line.split(" | ") for line in table.splitlines()
+            if line.startswith("| fig") and not line.startswith("| figure")}
+    share = {preset: float(row[3].split(" / ")[0].rstrip("%")) for preset, row in rows.items()}
+    assert share["standard"] > 50 and share["extended"] < 10 and share["none"] == 0

@@ -179,3 +179,11 @@ def test_map_shows_each_verdict_class_present_and_no_contact_apart():
     only_stable["map"]["verdicts"] = [["stable"] * 3] * 2
     labels = [t.get_text() for t in plot_map(only_stable).axes[0].get_legend().get_texts()]
     assert "no TDPC: no contact (no evidence)" not in labels
+
+
+def test_run_figure_marks_each_press_with_its_verdict():
+    # the paper scenario without TDPC: a stable press on 450 N/m, one bouncing with 4 rebounds
+    # on 2000 N/m (tests/evals/test_section6.py)
+    fig = plot_run(telepass.simulate("paper", "none"))
+    texts = [t.get_text() for t in fig.axes[0].texts]
+    assert texts == ["stable", "bouncing (4)"]
