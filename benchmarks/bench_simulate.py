@@ -17,6 +17,7 @@ import numpy as np
 
 import telepass
 from telepass.kernel import SIGNALS, run_kernel
+from telepass.metrics import run_summary
 from telepass.simulate import kernel_inputs
 from telepass.tdpc import resolve
 
@@ -43,9 +44,11 @@ def main() -> None:
         out = np.zeros((len(SIGNALS), sc.n_samples + 1))
         kernel = median_seconds(lambda inputs=inputs, out=out: run_kernel(*inputs, out),
                                 args.repeat)
+        n_valid = run_kernel(*inputs, out)
+        summary = median_seconds(lambda out=out, n=n_valid: run_summary(sc, out, n), args.repeat)
         whole = median_seconds(lambda preset=preset: telepass.simulate(sc, preset), args.repeat)
         print(f"  {preset:14s} simulate() {whole * 1e3:7.2f} ms   kernel alone "
-              f"{kernel * 1e3:7.2f} ms")
+              f"{kernel * 1e3:7.2f} ms   metrics and verdicts alone {summary * 1e3:6.2f} ms")
     with tempfile.TemporaryDirectory() as out_dir:
         cmd = [sys.executable, "-m", "telepass", "run", "--tdpc", "extended", "--out", out_dir]
         wall = median_seconds(lambda: subprocess.run(cmd, check=True, capture_output=True), 5)
