@@ -1,0 +1,130 @@
+"""The communication channel between the sites as a seeded, sample-indexed arrival table.
+
+One packet is sent per sample and direction. Whether and when each packet arrives does not
+depend on the plant, so the whole channel is computed before a run, as integer arrays: the
+compiled loop only reads `received[n]`, the index of the newest packet the receiver holds at
+sample n (-1 before the first arrival; on loss the receiver keeps the last packet). Same seed,
+same table; a table recorded from a real network can take its place.
+
+Definitions (one direction; see `Direction`):
+
+- **Delay**: a packet sent at sample i arrives at sample i + d_i and is used from that sample
+  on (d = 0: in the same sample, as on the ideal channel). Seconds become samples by rounding to
+  the nearest sample, halves up: `floor(t * sample_rate + 0.5 + 1e-9)` (the 1e-9 sample keeps
+  decimal inputs such as 1.005 s at 1 kHz at 1005 samples, not 1004).
+- **Jitter** adds a per-packet delay: `uniform`, drawn from [-jitter, +jitter] (jitter is the
+  half-width); `normal`, with standard deviation jitter; `pareto`, one-sided and heavy-tailed:
+  Lomax (Pareto II) with shape 3 and mean jitter. A total delay below zero is clipped to zero (a
+  packet cannot arrive before it is sent). With i.i.d. jitter wider than the sample period
+  packets overtake each other constantly: uniform +-20 ms around 100 ms at 1 kHz reorders 78 %
+  of the packets (RFC 4737: they arrive after a packet sent later; 46 % arrive before their
+  immediate predecessor).
+- **Loss**: `bernoulli`, each packet lost with probability `loss`; `gilbert-elliott`, a two-state
+  chain (every packet lost in the bad state, none in the good one) with long-run loss `loss` and
+  mean burst `burst` packets: P(bad -> good) = r = 1 / burst, P(good -> bad) = p = r L / (1 - L).
+- **Order**: `fifo`, packets never overtake (each waits for the one before it: a queue, as TCP;
+  this adds delay where jitter would reorder); `newest`, the receiver takes the newest packet
+  that has arrived and drops the stale ones (UDP with sequence numbers). In the example above
+  fifo costs 13 ms of mean delay.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+JITTER_DISTRIBUTIONS = ("uniform", "normal", "pareto")
+LOSS_MODELS = ("bernoulli", "gilbert-elliott")
+ORDERS = ("fifo", "newest")
+PARETO_SHAPE = 3.0
+_ROUNDING_SLACK = 1e-9  # samples
+
+
+@dataclass(frozen=True)
+class Direction:
+    """The channel in one direction (master -> slave is `forward`)."""
+
+    delay: float = 0.0  # s, constant part
+    jitter: float = 0.0  # s
+    jitter_distribution: str = "uniform"
+    loss: float = 0.0  # long-run fraction of packets lost
+    loss_model: str = "bernoulli"
+    burst: float = 3.0  # packets, mean loss-burst length (gilbert-elliott)
+    order: str = "fifo"
+
+
+@dataclass(frozen=True)
+class Arrivals:
+    """One direction's table: `received[n]` and the statistics of the packets behind it."""
+
+    received: np.ndarray  # int64, (n_samples,): newest packet held at sample n, or -1
+    arrival: np.ndarray  # int64, (n_samples,): sample at which packet i arrives; -1 if lost
+    sent: int
+    lost: int
+    mean_delay: float  # s, over delivered packets
+    max_delay: float  # s
+    reordered: int  # delivered packets that arrived after a packet sent later (RFC 4737)
+
+
+def to_samples(seconds: np.ndarray | float, sample_rate: float) -> np.ndarray:
+    """Whole samples, nearest with halves up (see the module docstring)."""
+    return np.floor(np.asarray(seconds) * sample_rate + 0.5 + _ROUNDING_SLACK).astype(np.int64)
+
+
+def _jitter(rng: np.random.Generator, d: Direction, n: int) -> np.ndarray:
+    if d.jitter == 0.0:
+        return np.zeros(n)
+    if d.jitter_distribution == "uniform":
+        return rng.uniform(-d.jitter, d.jitter, n)
+    if d.jitter_distribution == "normal":
+        return rng.normal(0.0, d.jitter, n)
+    # Lomax with shape a and scale s has mean s / (a - 1): s = jitter (a - 1)
+    return rng.pareto(PARETO_SHAPE, n) * d.jitter * (PARETO_SHAPE - 1.0)
+
+
+def _losses(rng: np.random.Generator, d: Direction, n: int) -> np.ndarray:
+    if d.loss == 0.0:
+        return np.zeros(n, dtype=bool)
+    if d.loss_model == "bernoulli":
+        return rng.random(n) < d.loss
+    r = 1.0 / d.burst
+    p = r * d.loss / (1.0 - d.loss)
+    draws = rng.random(n)
+    lost = np.empty(n, dtype=bool)
+    bad = rng.random() < p / (p + r)  # start in the stationary distribution
+    for i in range(n):
+        lost[i] = bad
+        bad = draws[i] >= r if bad else draws[i] < p
+    return lost
+
+
+def arrivals(d: Direction, n_samples: int, sample_rate: float, seed: int,
+             stream: int = 0) -> Arrivals:
+    """The arrival table of `n_samples` packets (one per sample) in direction `d`.
+
+    `stream` separates the directions' random numbers (0 forward, 1 backward).
+    """
+    rng = np.random.default_rng([seed, stream])
+    lost = _losses(rng, d, n_samples)
+    total = np.maximum(d.delay + _jitter(rng, d, n_samples), 0.0)
+    arrival = np.arange(n_samples) + to_samples(total, sample_rate)
+    delivered = np.flatnonzero(~lost)
+    if d.order == "fifo" and delivered.size:
+        arrival[delivered] = np.maximum.accumulate(arrival[delivered])
+    # RFC 4737: a packet is reordered when it arrives after a packet sent later
+    times = arrival[delivered]
+    later = np.minimum.accumulate(times[::-1])[::-1]
+    reordered = int(np.count_nonzero(times[:-1] > later[1:]))
+    newest = np.full(n_samples, -1, dtype=np.int64)
+    inside = delivered[arrival[delivered] < n_samples]
+    np.maximum.at(newest, arrival[inside], inside)
+    received = np.maximum.accumulate(newest)
+    arrival[lost] = -1
+    delays = (arrival[delivered] - delivered) / sample_rate
+    return Arrivals(received=received, arrival=arrival, sent=n_samples,
+                    lost=int(lost.sum()),
+                    mean_delay=float(delays.mean()) if delays.size else math.nan,
+                    max_delay=float(delays.max()) if delays.size else math.nan,
+                    reordered=reordered)
