@@ -14,10 +14,12 @@ import numpy as np
 from numba import njit
 
 from telepass.contact import PRESS_FIELDS
-from telepass.kernel import SIGNALS, run_kernel
+from telepass.kernel import SIGNALS
+from telepass.loop import run_sites
 from telepass.metrics import row_length, summarise, summary_parameters
 from telepass.scenario import Scenario
-from telepass.simulate import kernel_inputs
+from telepass.simulate import site_inputs
+from telepass.sites import Packet, initial_state, site_from_row, site_row
 from telepass.tdpc import resolve
 
 N_SIGNALS = len(SIGNALS)
@@ -25,23 +27,33 @@ N_PRESS_FIELDS = len(PRESS_FIELDS)
 
 
 @njit(cache=True, nogil=True)
-def run_batch(dev, q0, human, sp_tables, sp_index, wall, starts, stiffs, n_segs, G, tdpc,
-              hardware, noise, rates, n_periods, n_sub, velocity, summary, rows, n_valid, series):
+def run_batch(masters, slaves, q0_read, dev, q0, human, sp_tables, sp_index, wall, starts,
+              stiffs, n_segs, noise, received_f, received_b, n_periods, n_sub, summary, rows,
+              n_valid, series):
     """Run r = 0 .. R-1 with the r-th row of every per-run array; metrics into `rows[r]`.
 
+    masters/slaves: `telepass.sites.site_row` rows; q0_read: the sites' initial readings;
     `sp_tables[sp_index[r]]` is run r's set-point table; segment arrays are padded to the
     longest schedule (`n_segs[r]` entries are used); `noise[r]` is (2, 0) when no run of the
-    batch is noisy, else padded with zeros; `summary[r]` = `summary_parameters`. `series` is
-    (R, signals, samples) to keep the time series, or (0, 0, 0) not to.
+    batch is noisy, else padded with zeros; received_f/received_b: (R, 0) when every run has
+    the ideal channel, else (R, samples) (`arange` for an ideal run, which is the same);
+    `summary[r]` = `summary_parameters`. `series` is (R, signals, samples) to keep the time
+    series, or (0, 0, 0) not to.
     """
     keep = series.shape[0] > 0
     for r in range(dev.shape[0]):
         n = n_periods[r]
         out = np.zeros((N_SIGNALS, n + 1))
         seg_starts = starts[r, :n_segs[r]]
-        n_valid[r] = run_kernel(dev[r], q0[r], human[r], sp_tables[sp_index[r]], wall[r],
-                                seg_starts, stiffs[r, :n_segs[r]], G[r], tdpc[r], hardware[r],
-                                noise[r], rates[r], n, n_sub[r], velocity[r], out)
+        width = min(received_f.shape[1], n + 1)
+        qm0, qs0 = q0_read[r, 0], q0_read[r, 1]
+        n_valid[r] = run_sites(site_from_row(masters[r]), site_from_row(slaves[r]),
+                               initial_state(qm0), initial_state(qs0),
+                               Packet(qm0, 0.0, 0.0, 0.0, 0.0, 0.0),
+                               Packet(qs0, 0.0, 0.0, 0.0, 0.0, 0.0), dev[r], q0[r], human[r],
+                               sp_tables[sp_index[r]], wall[r], seg_starts,
+                               stiffs[r, :n_segs[r]], noise[r], received_f[r, :width],
+                               received_b[r, :width], n, n_sub[r], out)
         presses = np.empty(((n + 1) // 2 + 1, N_PRESS_FIELDS))  # press_capacity(n + 1)
         summarise(out, n_valid[r], n + 1, seg_starts, summary[r], rows[r], presses)
         if keep:
@@ -68,10 +80,10 @@ def _stack_padded(arrays: list[np.ndarray], fill: float = 0.0) -> np.ndarray:
 def run_scenarios(runs: list[tuple[Scenario, str | None]],
                   keep_timeseries: bool = False) -> BatchResult:
     """Simulate each (at least one) (scenario, preset) pair; presets as in `simulate`."""
-    inputs = [kernel_inputs(sc, resolve(sc.tdpc, preset)) for sc, preset in runs]
+    inputs = [site_inputs(sc, resolve(sc.tdpc, preset)) for sc, preset in runs]
     R = len(inputs)
-    (dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, noise, rates, n_periods, n_sub,
-     velocity) = zip(*inputs, strict=True)
+    (masters, slaves, m_state, s_state, _, _, dev, q0, human, sp, wall, starts, stiffs, noise,
+     received_f, received_b, n_periods, n_sub) = zip(*inputs, strict=True)
     tables: dict[int, int] = {}
     sp_index = np.array([tables.setdefault(id(t), len(tables)) for t in sp], dtype=np.int64)
     sp_tables = _stack_padded(list({id(t): t for t in sp}.values()))
@@ -86,12 +98,23 @@ def run_scenarios(runs: list[tuple[Scenario, str | None]],
     samples = int(n_periods_arr.max()) + 1
     series = np.zeros((R, N_SIGNALS, samples) if keep_timeseries else (0, 0, 0))
     summary = np.array([summary_parameters(sc) for sc, _ in runs])
-    run_batch(np.array(dev).reshape(R, 4), np.array(q0).reshape(R, 2),
+    run_batch(np.array([site_row(m) for m in masters]),
+              np.array([site_row(s) for s in slaves]),
+              np.array([[m.q_prev, s.q_prev] for m, s in zip(m_state, s_state, strict=True)]),
+              np.array(dev).reshape(R, 4), np.array(q0).reshape(R, 2),
               np.array(human).reshape(R, 2), sp_tables, sp_index,
-              np.array(wall).reshape(R, 2), pad_starts, pad_stiffs, n_segs,
-              np.array(G).reshape(R, 2, 6), np.array(tdpc).reshape(R, -1),
-              np.array(hardware).reshape(R, 3), noise_arr, np.array(rates, dtype=np.float64),
-              n_periods_arr,
-              np.array(n_sub, dtype=np.int64), np.array(velocity, dtype=np.int64), summary, rows,
-              n_valid, series)
+              np.array(wall).reshape(R, 2), pad_starts, pad_stiffs, n_segs, noise_arr,
+              _channel_stack(received_f, n_periods_arr), _channel_stack(received_b, n_periods_arr),
+              n_periods_arr, np.array(n_sub, dtype=np.int64), summary, rows, n_valid, series)
     return BatchResult(rows=rows, n_valid=n_valid, series=series if keep_timeseries else None)
+
+
+def _channel_stack(tables: tuple[np.ndarray, ...], n_periods: np.ndarray) -> np.ndarray:
+    """(R, 0) when every run has the ideal channel, else each run's table, an ideal run's
+    written out as `arange` (the same packets: bit for bit the ideal channel)."""
+    if all(t.shape[0] == 0 for t in tables):
+        return np.zeros((len(tables), 0), dtype=np.int64)
+    stacked = np.zeros((len(tables), int(n_periods.max()) + 1), dtype=np.int64)
+    for r, (table, n) in enumerate(zip(tables, n_periods, strict=True)):
+        stacked[r, :n + 1] = table if table.shape[0] else np.arange(n + 1)
+    return stacked

@@ -6,7 +6,8 @@ compiled loop only reads `received[n]`, the index of the newest packet the recei
 sample n (-1 before the first arrival; on loss the receiver keeps the last packet). Same seed,
 same table; a table recorded from a real network can take its place.
 
-Definitions (one direction; see `Direction`):
+Definitions (one direction, `telepass.scenario.ChannelDirection`; a scenario's `[channel]`
+table gives both, `[channel.forward]` / `[channel.backward]` override it per direction):
 
 - **Delay**: a packet sent at sample i arrives at sample i + d_i and is used from that sample
   on (d = 0: in the same sample, as on the ideal channel). Seconds become samples by rounding to
@@ -32,27 +33,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
+from numba import njit
 
-JITTER_DISTRIBUTIONS = ("uniform", "normal", "pareto")
-LOSS_MODELS = ("bernoulli", "gilbert-elliott")
-ORDERS = ("fifo", "newest")
+from telepass.scenario import ChannelDirection as Direction
+from telepass.scenario import Scenario
+
 PARETO_SHAPE = 3.0
 _ROUNDING_SLACK = 1e-9  # samples
-
-
-@dataclass(frozen=True)
-class Direction:
-    """The channel in one direction (master -> slave is `forward`)."""
-
-    delay: float = 0.0  # s, constant part
-    jitter: float = 0.0  # s
-    jitter_distribution: str = "uniform"
-    loss: float = 0.0  # long-run fraction of packets lost
-    loss_model: str = "bernoulli"
-    burst: float = 3.0  # packets, mean loss-burst length (gilbert-elliott)
-    order: str = "fifo"
 
 
 @dataclass(frozen=True)
@@ -91,20 +81,27 @@ def _losses(rng: np.random.Generator, d: Direction, n: int) -> np.ndarray:
         return rng.random(n) < d.loss
     r = 1.0 / d.burst
     p = r * d.loss / (1.0 - d.loss)
-    draws = rng.random(n)
-    lost = np.empty(n, dtype=bool)
-    bad = rng.random() < p / (p + r)  # start in the stationary distribution
-    for i in range(n):
+    start_bad = rng.random() < p / (p + r)  # start in the stationary distribution
+    return _gilbert_elliott(rng.random(n), p, r, start_bad)
+
+
+@njit(cache=True)
+def _gilbert_elliott(draws, p, r, bad):
+    """Lost packets of the two-state chain driven by uniform `draws` (one per packet)."""
+    lost = np.empty(draws.shape[0], dtype=np.bool_)
+    for i in range(draws.shape[0]):
         lost[i] = bad
         bad = draws[i] >= r if bad else draws[i] < p
     return lost
 
 
+@lru_cache(maxsize=64)
 def arrivals(d: Direction, n_samples: int, sample_rate: float, seed: int,
              stream: int = 0) -> Arrivals:
     """The arrival table of `n_samples` packets (one per sample) in direction `d`.
 
-    `stream` separates the directions' random numbers (0 forward, 1 backward).
+    `stream` separates the directions' random numbers (0 forward, 1 backward). Cached (the
+    run and its metrics read the same table); its arrays are read-only.
     """
     rng = np.random.default_rng([seed, stream])
     lost = _losses(rng, d, n_samples)
@@ -123,8 +120,34 @@ def arrivals(d: Direction, n_samples: int, sample_rate: float, seed: int,
     received = np.maximum.accumulate(newest)
     arrival[lost] = -1
     delays = (arrival[delivered] - delivered) / sample_rate
+    received.setflags(write=False)
+    arrival.setflags(write=False)
     return Arrivals(received=received, arrival=arrival, sent=n_samples,
                     lost=int(lost.sum()),
                     mean_delay=float(delays.mean()) if delays.size else math.nan,
                     max_delay=float(delays.max()) if delays.size else math.nan,
                     reordered=reordered)
+
+
+DIRECTIONS = ("forward", "backward")  # stream 0 and 1 of the scenario's seed
+
+
+def tables(scenario: Scenario) -> tuple[Arrivals, Arrivals] | None:
+    """The forward and backward tables of a run, or None on the ideal channel."""
+    if scenario.channel.ideal:
+        return None
+    n, rate = scenario.n_samples + 1, float(scenario.sample_rate)
+    return tuple(arrivals(scenario.channel.direction(name), n, rate, scenario.seed, stream)
+                 for stream, name in enumerate(DIRECTIONS))
+
+
+def statistics(scenario: Scenario) -> dict[str, dict[str, float | int]]:
+    """Per direction: packets sent and lost, mean and max delay [s], reordered (RFC 4737)."""
+    found = tables(scenario)
+    n = scenario.n_samples + 1
+    if found is None:
+        ideal = {"sent": n, "lost": 0, "mean_delay": 0.0, "max_delay": 0.0, "reordered": 0}
+        return {name: dict(ideal) for name in DIRECTIONS}
+    return {name: {"sent": t.sent, "lost": t.lost, "mean_delay": t.mean_delay,
+                   "max_delay": t.max_delay, "reordered": t.reordered}
+            for name, t in zip(DIRECTIONS, found, strict=True)}

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from telepass.channel import statistics as channel_statistics
 from telepass.contact import (
     DIVERGED,
     P_LAST_SEG,
@@ -66,7 +67,8 @@ UNITS = {"duration": "s", "damper_energy": "J", "damper_force_rms": "N", "max_pe
          "rebound_ratio": "1", "peak_penetration": "m", "energy_balance_min": "J",
          "energy_balance_max": "J", "diverged_at": "s", "start": "s", "end": "s",
          "stiffness": "N/m", "contact_episodes": "1", "diverged": "1", "verdict": "1",
-         "press_count": "1", "rebounds": "1", "max_rebound": "m", "non_finite": "1"}
+         "press_count": "1", "sent": "1", "lost": "1", "mean_delay": "s",
+         "max_delay": "s", "reordered": "1", "rebounds": "1", "max_rebound": "m", "non_finite": "1"}
 INTEGER_FIELDS = ("press_count", "rebounds", "contact_episodes")
 
 
@@ -225,7 +227,8 @@ def metrics_dict(row: np.ndarray, scenario: Scenario,
             entry["presses"] = [_press_dict(p, scenario.sample_rate, flags)
                                 for p in presses if p[P_SEG] <= i <= p[P_LAST_SEG]]
         segments.append(entry)
-    return {"segments": segments, **run, "non_finite": bool(flags)}
+    return {"segments": segments, **run, "non_finite": bool(flags),
+            "channel": channel_statistics(scenario)}
 
 
 def _press_dict(p: np.ndarray, sample_rate: float, flags: list[str]) -> dict[str, Any]:

@@ -151,6 +151,52 @@ class Contact(_Strict):
     decay_ratio: Annotated[float, Field(gt=0)] = 0.9  # successive heights at least this: bouncing
 
 
+Fraction = Annotated[float, Field(ge=0, lt=1)]
+
+
+class ChannelDirection(_Strict):
+    """The channel in one direction; see `telepass.channel` for the exact definitions."""
+
+    delay: NonNegative = 0.0  # s, one way, constant part
+    jitter: NonNegative = 0.0  # s: half-width (uniform), std (normal), mean (pareto)
+    jitter_distribution: Literal["uniform", "normal", "pareto"] = "uniform"
+    loss: Fraction = 0.0  # long-run fraction of packets lost
+    loss_model: Literal["bernoulli", "gilbert-elliott"] = "bernoulli"
+    burst: Annotated[float, Field(ge=1)] = 3.0  # packets, mean loss burst (gilbert-elliott)
+    order: Literal["fifo", "newest"] = "fifo"
+
+
+class ChannelOverride(_Strict):
+    """Keys of one direction that differ from the [channel] table (unset: as there)."""
+
+    delay: NonNegative | None = None
+    jitter: NonNegative | None = None
+    jitter_distribution: Literal["uniform", "normal", "pareto"] | None = None
+    loss: Fraction | None = None
+    loss_model: Literal["bernoulli", "gilbert-elliott"] | None = None
+    burst: Annotated[float, Field(ge=1)] | None = None
+    order: Literal["fifo", "newest"] | None = None
+
+
+class Channel(ChannelDirection):
+    """Master -> slave (`forward`) and slave -> master (`backward`); all zero: ideal."""
+
+    forward: ChannelOverride = ChannelOverride()
+    backward: ChannelOverride = ChannelOverride()
+
+    def direction(self, name: str) -> ChannelDirection:
+        """The resolved parameters of `forward` or `backward`."""
+        override = getattr(self, name).model_dump(exclude_none=True)
+        base = {key: getattr(self, key) for key in ChannelDirection.model_fields}
+        return ChannelDirection(**{**base, **override})
+
+    @property
+    def ideal(self) -> bool:
+        """No delay, jitter or loss either way: each site sees the other's same sample."""
+        return all(d.delay == d.jitter == d.loss == 0.0
+                   for d in (self.direction("forward"), self.direction("backward")))
+
+
 MAX_SAMPLES = 100_000_000
 
 
@@ -169,6 +215,7 @@ class Scenario(_Strict):
     actuators: Actuators = Actuators()
     integrator: Integrator = Integrator()
     contact: Contact = Contact()
+    channel: Channel = Channel()
     seed: int = Field(default=0, ge=0, lt=2**63)  # of the sensor noise: same seed, same run
 
     @model_validator(mode="after")

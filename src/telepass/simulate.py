@@ -1,4 +1,4 @@
-"""Scenario -> flat kernel parameters -> compiled loop -> `Result`."""
+"""Scenario -> sites, channel and plant parameters -> compiled loop -> `Result`."""
 
 from __future__ import annotations
 
@@ -7,13 +7,16 @@ from functools import lru_cache
 
 import numpy as np
 
+from telepass.channel import tables
 from telepass.controllers import gain_matrix
 from telepass.errors import ScenarioError
-from telepass.kernel import SIGNALS, VELOCITY_BACKWARD, VELOCITY_MEASURED, run_kernel
+from telepass.kernel import SIGNALS, VELOCITY_BACKWARD, VELOCITY_MEASURED
 from telepass.loading import load_scenario
+from telepass.loop import run_sites
 from telepass.models import setpoint
 from telepass.result import Result
 from telepass.scenario import ConstantSetpoint, Scenario, SineSetpoint
+from telepass.sites import Packet, initial_state, quantise, site_parameters
 from telepass.tdpc import kernel_parameters, resolve
 
 # Largest (rate x RK4 step): keeps the plant integration accurate, far inside RK4's stability.
@@ -28,7 +31,7 @@ def simulate(scenario: Scenario | str, tdpc: str | None = None) -> Result:
     options = resolve(scenario.tdpc, tdpc)  # refuses an unknown preset
     n = scenario.n_samples
     out = np.zeros((len(SIGNALS), n + 1))
-    n_valid = run_kernel(*kernel_inputs(scenario, options), out)
+    n_valid = run_sites(*site_inputs(scenario, options), out)
     return Result.from_kernel(scenario, options, out, n_valid)
 
 
@@ -75,6 +78,27 @@ def force_noise(scenario: Scenario) -> np.ndarray:
     if std == 0.0:
         return np.zeros((2, 0))
     return np.random.default_rng(scenario.seed).normal(0.0, std, (2, scenario.n_samples + 1))
+
+
+def channel_tables(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """`received` of the forward and backward channel (`telepass.channel`); empty if ideal."""
+    found = tables(scenario)
+    if found is None:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    return found[0].received, found[1].received
+
+
+def site_inputs(scenario: Scenario, options) -> tuple:
+    """The arguments of `telepass.loop.run_sites` (all but the output array)."""
+    (dev, q0, human, sp, wall, starts, stiffs, _, _, hardware, noise, _, n, n_sub,
+     _) = kernel_inputs(scenario, options)
+    master, slave = site_parameters(scenario, options)
+    qm0, qs0 = quantise(q0[0], hardware[0]), quantise(q0[1], hardware[0])
+    at_rest_m, at_rest_s = Packet(qm0, 0.0, 0.0, 0.0, 0.0, 0.0), Packet(qs0, 0.0, 0.0, 0.0, 0.0,
+                                                                         0.0)
+    return (master, slave, initial_state(qm0), initial_state(qs0), at_rest_m, at_rest_s, dev,
+            q0, human, sp, wall, starts, stiffs, noise, *channel_tables(scenario), n, n_sub)
 
 
 def kernel_inputs(scenario: Scenario, options) -> tuple:

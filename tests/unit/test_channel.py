@@ -69,7 +69,7 @@ def test_fifo_never_reorders_and_newest_never_goes_back(distribution):
     fifo = arrivals(d, 20_000, RATE, seed=1)
     delivered = fifo.arrival[fifo.arrival >= 0]
     assert fifo.reordered == 0 and (np.diff(delivered) >= 0).all()
-    newest = arrivals(Direction(**{**d.__dict__, "order": "newest"}), 20_000, RATE, seed=1)
+    newest = arrivals(d.model_copy(update={"order": "newest"}), 20_000, RATE, seed=1)
     assert newest.reordered > 0
     assert (np.diff(newest.received) >= 0).all()
 
@@ -107,3 +107,20 @@ def test_same_seed_same_table_other_seed_other_table():
     assert not np.array_equal(a.received, c.received)
     back = arrivals(d, 5000, RATE, seed=11, stream=1)  # the other direction draws apart
     assert not np.array_equal(a.arrival, back.arrival)
+
+
+def test_scenario_channel_keys_apply_to_both_directions_unless_overridden():
+    from telepass.errors import ScenarioError
+    from telepass.loading import load_scenario
+
+    assert load_scenario("paper").channel.ideal  # no [channel] table: the ideal channel
+    sc = load_scenario("paper", ["channel.delay=0.05", "channel.backward.loss=0.1",
+                                 "channel.backward.order=newest"])
+    forward, backward = sc.channel.direction("forward"), sc.channel.direction("backward")
+    assert (forward.delay, forward.loss, forward.order) == (0.05, 0.0, "fifo")
+    assert (backward.delay, backward.loss, backward.order) == (0.05, 0.1, "newest")
+    assert not sc.channel.ideal
+    with pytest.raises(ScenarioError, match="channel.loss"):
+        load_scenario("paper", ["channel.loss=1.0"])  # a channel that loses everything
+    with pytest.raises(ScenarioError, match="channel.forward.burst"):
+        load_scenario("paper", ["channel.forward.burst=0.5"])  # bursts are >= 1 packet

@@ -1,0 +1,135 @@
+"""The compiled run: the two sites and the channel composed per sample, the plant between.
+
+Per sample k (t_k = k / sample_rate):
+
+    plant state -> port forces F_h, F_e at t_k
+    master: sense -> packet_m(k)          slave: sense -> packet_s(k)
+    channel: the master holds packet_s(received_b[k]), the slave packet_m(received_f[k])
+    master: command -> F_m, F_pas         slave: command -> F_s, F_pas_s
+    record the signals; RK4 over [t_k, t_k+1) with the held, saturated forces
+
+On the ideal channel (`received[k] = k`) each site sees the other's packet of the same sample:
+exactly the single-controller chain of the paper. Before a site's first packet arrives the
+other holds a packet of it at rest at its initial reading, with no energy booked.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from telepass.kernel import (
+    DIVERGENCE_LIMIT,
+    F_E,
+    F_H,
+    F_M,
+    F_PAS,
+    F_PAS_S,
+    F_S,
+    H_ROW,
+    N_STATE,
+    Q_M,
+    Q_S,
+    V_M,
+    V_S,
+    W_E,
+    W_H,
+    W_M,
+    W_S,
+    _port_forces,
+    _rk4_period,
+)
+from telepass.sites import Packet, command, sense
+
+
+@njit(cache=True, inline="always")
+def _store(packets, k, p):
+    row = packets[k]
+    row[0], row[1], row[2], row[3], row[4], row[5] = p.q, p.v, p.F, p.dH, p.dK, p.dR
+
+
+@njit(cache=True, inline="always")
+def _held(packets, index, previous, initial):
+    """The packet a receiver holds: the newest received (`index`), its energy since the one
+    held before (`previous`) unless it is that one's direct successor; `initial` before any."""
+    if index < 0:
+        return initial
+    row = packets[index]
+    if index == previous:  # nothing new: the same readings, no new energy
+        return Packet(row[0], row[1], row[2], 0.0, 0.0, 0.0)
+    if index == previous + 1:
+        return Packet(row[0], row[1], row[2], row[3], row[4], row[5])
+    # packets were skipped (lost or overtaken): their energy still counts
+    dH = dK = dR = 0.0
+    for j in range(max(previous + 1, 0), index + 1):
+        dH += packets[j, 3]
+        dK += packets[j, 4]
+        dR += packets[j, 5]
+    return Packet(row[0], row[1], row[2], dH, dK, dR)
+
+
+@njit(cache=True)
+def run_sites(master, slave, m_state, s_state, m_initial, s_initial, dev, q0, human, sp, wall,
+              starts, stiffs, noise, received_f, received_b, n_periods, n_sub, out):
+    """Simulate samples k = 0 .. n_periods into `out` (SIGNALS x n_periods+1).
+
+    master/slave: `telepass.sites.SiteParams`; m_state/s_state: their initial `SiteState`;
+    m_initial/s_initial: the packet each site holds of the other before the first arrives
+    (master's packet as seen by the slave, and the slave's as seen by the master);
+    received_f/received_b: the channel's tables (`telepass.channel`), or empty for the
+    ideal channel. The plant arguments are those of `telepass.kernel.run_kernel`.
+    Returns the number of valid samples (less than n_periods+1 when the run diverged).
+    """
+    T = 1.0 / master.sample_rate
+    x = np.zeros(N_STATE)
+    x[0] = q0[0]
+    x[2] = q0[1]
+    ideal = received_f.shape[0] == 0
+    packets_m = np.zeros((0 if ideal else n_periods + 1, 6))
+    packets_s = np.zeros((0 if ideal else n_periods + 1, 6))
+    held_m, held_s = -1, -1  # index of the packet each site holds of the other
+    noisy = noise.shape[1] > 0
+    for k in range(n_periods + 1):
+        t = k / master.sample_rate
+        q_m, v_m, q_s, v_s = x[0], x[1], x[2], x[3]
+        if not (math.isfinite(q_m) and math.isfinite(q_s) and math.isfinite(v_m)
+                and math.isfinite(v_s)) or max(abs(q_m), abs(q_s), abs(v_m),
+                                               abs(v_s)) > DIVERGENCE_LIMIT:
+            return k
+        i_sp = k * 2 * n_sub
+        F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, human, wall, starts, stiffs,
+                                sp[0, i_sp], sp[1, i_sp])
+        own_m = sense(master, m_state, q_m, v_m, F_h, noise[0, k] if noisy else 0.0)
+        own_s = sense(slave, s_state, q_s, v_s, F_e, noise[1, k] if noisy else 0.0)
+        if ideal:
+            from_s, from_m = own_s, own_m
+        else:
+            _store(packets_m, k, own_m)
+            _store(packets_s, k, own_s)
+            from_s = _held(packets_s, received_b[k], held_m, s_initial)
+            from_m = _held(packets_m, received_f[k], held_s, m_initial)
+            held_m, held_s = received_b[k], received_f[k]
+        m_state, F_m, F_pas = command(master, m_state, own_m, from_s)
+        s_state, F_s, F_pas_s = command(slave, s_state, own_s, from_m)
+
+        out[Q_M, k] = q_m
+        out[Q_S, k] = q_s
+        out[V_M, k] = v_m
+        out[V_S, k] = v_s
+        out[F_H, k] = F_h
+        out[F_M, k] = F_m
+        out[F_S, k] = F_s
+        out[F_E, k] = F_e
+        out[F_PAS, k] = F_pas
+        out[F_PAS_S, k] = F_pas_s
+        out[H_ROW, k] = m_state.H
+        out[W_M, k] = x[4]
+        out[W_S, k] = x[5]
+        out[W_H, k] = x[6]
+        out[W_E, k] = x[7]
+        if k < n_periods:
+            _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp, m_state.F_held,
+                        s_state.F_held)
+    return n_periods + 1

@@ -1,0 +1,178 @@
+"""The two sites of the chain: what the master's and the slave's controllers compute per sample.
+
+Each site owns its device's sensors, its half of the bilateral controller and its copy of the
+passivity observer/controller. A sample has two phases, so that on the ideal channel each site
+sees the other's measurement of the same sample (as one controller computing both sides):
+
+1. `sense`: the site reads its encoder and force sensor, estimates its velocity and books the
+   energy of the period that just ended: eq. (7) at its actuator, and for the extended balance
+   its device's kinetic co-energy change (eq. 11) and friction (eq. 12). The result is the
+   site's `Packet`, what it sends to the other site.
+2. `command`: from its own packet and the newest packet received from the other site, the site
+   updates its balance (eq. 8 / 10 / 15 and the Section V-B strategies), computes its command
+   from its row of the controller's gain matrix and its modulated damper (eq. 16), and holds
+   the saturated force over the next period.
+
+Both sites keep the same single balance from the same increments, so on the ideal channel
+their copies are equal bit for bit; over a delayed channel each balances what it knows.
+
+Parameters, states and packets are small immutable records (NamedTuples): compiled code keeps
+them in registers, and a real-time loop can call the same functions one sample at a time.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from telepass.tdpc import (
+    actuator_energy,
+    balance_update,
+    kinetic_coenergy,
+    modulated_damping,
+    viscous_dissipation,
+)
+
+
+class SiteParams(NamedTuple):
+    """One site: its device model (for the balance), sensors, controller row and TDPC."""
+
+    is_master: bool
+    sample_rate: float  # Hz
+    mass: float  # kg, device model used by eq. (11)
+    damping: float  # Ns/m, device model used by eq. (12)
+    resolution: float  # m, encoder step (0: exact)
+    bias: float  # N, force-sensor bias
+    noisy: bool  # force-sensor noise is added (drawn before the run)
+    max_force: float  # N, actuator saturation (inf: none)
+    velocity_measured: bool  # the true velocity instead of the backward difference
+    gains: tuple  # this site's row of the 2x6 gain matrix on (q_m, q_s, v_m, v_s, F_h, F_e)
+    tdpc: bool  # the balance is kept
+    dynamics: bool  # eq. (10): device co-energy and friction terms
+    diss_m: int  # master dissipation strategy (telepass.tdpc NEVER/ALWAYS/WHEN_NEGATIVE)
+    diss_s: int  # slave dissipation strategy
+    scale: float  # eq. (15): weight of the slave side (lam/mu, or 1)
+    alpha: float  # eq. (16) gain
+    max_damping: float  # Ns/m, this site's damper limit
+    damper: bool  # this site has a modulated damper
+
+
+class Packet(NamedTuple):
+    """What a site measured at one sample, and the energy it booked for the period before."""
+
+    q: float  # m, encoder reading
+    v: float  # m/s, velocity estimate
+    F: float  # N, force-sensor reading (F_h at the master, F_e at the slave)
+    dH: float  # J, eq. (7) at the site's actuator
+    dK: float  # J, eq. (11) change of the device's kinetic co-energy
+    dR: float  # J, eq. (12) friction of the device
+
+
+class SiteState(NamedTuple):
+    q_prev: float  # m, the previous encoder reading
+    v_prev: float  # m/s, the previous velocity estimate
+    F_held: float  # N, the actuator force held over the current period
+    H: float  # J, this site's copy of the monitored balance
+    first: bool  # no sample taken yet
+
+
+@njit(cache=True)
+def initial_state(q0_measured):
+    """At rest before the run, reading `q0_measured`."""
+    return SiteState(q0_measured, 0.0, 0.0, 0.0, True)
+
+
+@njit(cache=True, inline="always")
+def quantise(q, resolution):
+    """An encoder reading: q rounded to the nearest multiple of `resolution` (0: exact)."""
+    return resolution * np.round(q / resolution) if resolution > 0.0 else q
+
+
+@njit(cache=True, inline="always")
+def saturate(F, max_force):
+    return max(-max_force, min(max_force, F))
+
+
+@njit(cache=True)
+def sense(p, s, q, v, F, noise):
+    """Phase 1: this site's packet from its true position, velocity and port force.
+
+    `noise` is this sample's force-sensor noise (used when `p.noisy`).
+    """
+    q_meas = quantise(q, p.resolution)
+    F_meas = F + p.bias
+    if p.noisy:
+        F_meas += noise
+    if p.velocity_measured:
+        v_est = v
+    elif s.first:
+        v_est = 0.0
+    else:
+        v_est = (q_meas - s.q_prev) * p.sample_rate
+    dq = q_meas - s.q_prev
+    return Packet(q_meas, v_est, F_meas, actuator_energy(s.F_held, dq),
+                  kinetic_coenergy(p.mass, v_est) - kinetic_coenergy(p.mass, s.v_prev),
+                  viscous_dissipation(p.damping, dq, 1.0 / p.sample_rate))
+
+
+@njit(cache=True)
+def command(p, s, own, other):
+    """Phase 2: (new state, command before saturation, damper force) of this site.
+
+    `own` is this site's packet of this sample, `other` the newest one received from the
+    other site. The force held over the next period is the saturated command plus damper.
+    """
+    m, sl = (own, other) if p.is_master else (other, own)
+    H = s.H
+    if p.tdpc and not s.first:
+        H = balance_update(H, m.dH, sl.dH, m.dK, sl.dK, m.dR, sl.dR, p.dynamics, p.diss_m,
+                           p.diss_s, p.scale)
+    g = p.gains
+    F = g[0] * m.q + g[1] * sl.q + g[2] * m.v + g[3] * sl.v
+    F += g[4] * m.F + g[5] * sl.F
+    F_pas = -modulated_damping(H, p.alpha, p.max_damping) * own.v if p.damper else 0.0
+    return SiteState(own.q, own.v, saturate(F + F_pas, p.max_force), H, False), F, F_pas
+
+
+def site_parameters(scenario, options) -> tuple[SiteParams, SiteParams]:
+    """The master's and the slave's `SiteParams` of a scenario run with TDPC `options`."""
+    from telepass.controllers import gain_matrix
+    from telepass.tdpc import kernel_parameters
+
+    G = gain_matrix(scenario.controller)
+    tdpc = kernel_parameters(options, scenario)
+    sensors = scenario.sensors
+    common = {
+        "sample_rate": float(scenario.sample_rate), "resolution": sensors.position_resolution,
+        "bias": sensors.force_bias, "noisy": sensors.force_noise > 0.0,
+        "max_force": scenario.actuators.max_force or float("inf"),
+        "velocity_measured": sensors.velocity == "measured", "tdpc": options.enabled,
+        "dynamics": options.device_dynamics, "diss_m": int(tdpc[2]), "diss_s": int(tdpc[3]),
+        "scale": float(tdpc[4]), "alpha": float(tdpc[5]),
+    }
+    master = SiteParams(is_master=True, mass=scenario.master.mass,
+                        damping=scenario.master.damping, gains=tuple(G[0].tolist()),
+                        max_damping=float(tdpc[6]), damper=options.enabled, **common)
+    slave = SiteParams(is_master=False, mass=scenario.slave.mass,
+                       damping=scenario.slave.damping, gains=tuple(G[1].tolist()),
+                       max_damping=float(tdpc[7]),
+                       damper=options.enabled and options.damper_location == "both", **common)
+    return master, slave
+
+
+def site_row(p: SiteParams) -> np.ndarray:
+    """`p` as one row of floats (field order, the gains in place), for a batch of runs."""
+    values: list[float] = []
+    for value in p:
+        values.extend(value if isinstance(value, tuple) else (float(value),))
+    return np.array(values)
+
+
+@njit(cache=True)
+def site_from_row(r):
+    """The inverse of `site_row`, inside compiled code."""
+    return SiteParams(r[0] != 0.0, r[1], r[2], r[3], r[4], r[5], r[6] != 0.0, r[7],
+                      r[8] != 0.0, (r[9], r[10], r[11], r[12], r[13], r[14]), r[15] != 0.0,
+                      r[16] != 0.0, int(r[17]), int(r[18]), r[19], r[20], r[21], r[22] != 0.0)

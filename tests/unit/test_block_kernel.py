@@ -1,0 +1,91 @@
+"""The two-site loop (telepass.loop) against the previous fused kernel, bit for bit.
+
+`telepass.kernel.run_kernel` is the kernel every earlier result came from; on the ideal channel
+the loop of two sites must reproduce it exactly, for every preset, controller and hardware
+effect, and also when the channel's table is written out (a delay that rounds to 0 samples).
+"""
+
+import numpy as np
+import pytest
+
+import telepass
+from telepass.kernel import SIGNALS, run_kernel
+from telepass.loop import run_sites
+from telepass.simulate import kernel_inputs, site_inputs
+from telepass.tdpc import PRESETS, resolve
+
+CASES = {
+    "paper": [],
+    "hardware": ["sensors.position_resolution=1e-4", "sensors.force_noise=0.3",
+                 "sensors.force_bias=0.1", "actuators.max_force=4.0", "seed=3"],
+    "both dampers, P-P": ["tdpc.damper_location=both", "controller.type=position-position"],
+    "measured velocity, unlimited damper": ["sensors.velocity=measured",
+                                            "tdpc.max_damping=none"],
+    "diverging": ["controller.kp=1e6"],
+}
+
+
+def _both(sc, preset):
+    options = resolve(sc.tdpc, preset)
+    old = np.zeros((len(SIGNALS), sc.n_samples + 1))
+    n_old = run_kernel(*kernel_inputs(sc, options), old)
+    new = np.zeros_like(old)
+    n_new = run_sites(*site_inputs(sc, options), new)
+    return (n_old, old), (n_new, new)
+
+
+@pytest.mark.parametrize("case", CASES)
+@pytest.mark.parametrize("preset", PRESETS)
+def test_the_ideal_channel_reproduces_the_fused_kernel_bit_for_bit(case, preset):
+    sc = telepass.load_scenario("paper", ["duration=12", *CASES[case]])
+    (n_old, old), (n_new, new) = _both(sc, preset)
+    assert n_new == n_old
+    assert np.array_equal(new[:, :n_new], old[:, :n_old])
+
+
+def test_a_delay_below_half_a_sample_is_the_ideal_channel_written_out():
+    base = telepass.load_scenario("paper", ["duration=12"])
+    rounded = telepass.load_scenario(base, ["channel.delay=0.0004"])  # 0.4 samples -> 0
+    assert not rounded.channel.ideal  # so the loop reads the table
+    for preset in ("standard", "extended"):
+        ideal = telepass.simulate(base, preset)
+        table = telepass.simulate(rounded, preset)
+        for name in SIGNALS:
+            assert np.array_equal(getattr(ideal, name), getattr(table, name)), name
+
+
+def test_free_space_scenario_too():
+    sc = telepass.load_scenario("free-space")
+    for preset in PRESETS:
+        (n_old, old), (n_new, new) = _both(sc, preset)
+        assert n_new == n_old and np.array_equal(new, old)
+
+
+def test_a_constant_delay_gives_each_site_the_other_sample_of_delay_ago():
+    # 10 ms one way at 1 kHz: 10 samples. P-F, eq. (2): the slave tracks mu q_m(k - 10) and
+    # the master reflects lam F_e(k - 10); before the first packet the master feels nothing
+    # and the slave holds the master at its initial reading.
+    sc = telepass.load_scenario("paper", ["duration=12", "channel.delay=0.01"])
+    r = telepass.simulate(sc, "none")
+    k = np.arange(10, len(r.t))
+    v_s = np.diff(r.q_s, prepend=r.q_s[0]) * 1000.0
+    np.testing.assert_allclose(r.F_s[k], 4000 * (0.75 * r.q_m[k - 10] - r.q_s[k]) - 80 * v_s[k],
+                               rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(r.F_m[k], 0.5 * r.F_e[k - 10], rtol=1e-12, atol=1e-12)
+    assert (r.F_m[:10] == 0.0).all()
+    np.testing.assert_allclose(r.F_s[:10], 4000 * (0.0 - r.q_s[:10]) - 80 * v_s[:10], atol=1e-9)
+
+
+def test_energy_of_skipped_packets_still_reaches_the_balance():
+    from telepass.loop import _held
+    from telepass.sites import Packet
+
+    packets = np.array([[0.0, 0.0, 0.0, 1.0, 2.0, 3.0],
+                        [0.1, 0.0, 0.0, 10.0, 20.0, 30.0],
+                        [0.2, 0.0, 0.0, 100.0, 200.0, 300.0]])
+    initial = Packet(-1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert _held(packets, -1, -1, initial) == initial  # nothing has arrived yet
+    assert _held(packets, 1, 0, initial) == Packet(0.1, 0.0, 0.0, 10.0, 20.0, 30.0)
+    held = _held(packets, 2, 0, initial)  # packet 1 was lost: its energy comes with 2
+    assert held == Packet(0.2, 0.0, 0.0, 110.0, 220.0, 330.0)
+    assert _held(packets, 2, 2, initial) == Packet(0.2, 0.0, 0.0, 0.0, 0.0, 0.0)  # held again
