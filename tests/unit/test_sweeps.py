@@ -136,3 +136,22 @@ def test_files_telepass_did_not_write_are_not_overwritten(short, tmp_path):
 def test_keep_timeseries_refuses_a_swept_duration(short):
     with pytest.raises(telepass.ScenarioError, match="--keep-timeseries"):
         telepass.sweep(short, {"duration": [1.0, 2.0]}, ["none"], keep_timeseries=True)
+
+
+def test_channel_keys_sweep_and_each_point_equals_simulate(short):
+    # ideal and delayed, lossless and lossy runs in one batch (the batch writes the ideal
+    # run's table out as arange: the same packets)
+    grid = {"channel.delay": [0.0, 0.02], "channel.loss": [0.0, 0.1]}
+    ds = telepass.sweep(short, grid, ["standard"], executor=LocalExecutor(1))
+    for delay in grid["channel.delay"]:
+        for loss in grid["channel.loss"]:
+            sc = telepass.load_scenario(short, {"channel.delay": delay, "channel.loss": loss})
+            expected = flatten(telepass.simulate(sc, "standard").metrics)
+            point = ds.sel({"channel.delay": delay, "channel.loss": loss, "tdpc": "standard"})
+            for name, value in expected.items():
+                if ".presses." in name:
+                    continue
+                got = point[name].item()
+                assert (math.isnan(got) if value is None else got == value), name
+    assert ds["channel.forward.lost"].sel({"channel.loss": 0.0}).max() == 0
+    assert ds["channel.forward.lost"].sel({"channel.loss": 0.1}).min() > 0
