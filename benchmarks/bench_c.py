@@ -20,8 +20,9 @@ from pathlib import Path
 import numpy as np
 
 import telepass
-from telepass.kernel import SIGNALS, run_kernel
-from telepass.simulate import _setpoint_table, kernel_inputs
+from telepass.kernel import SIGNALS
+from telepass.loop import run_sites
+from telepass.simulate import _setpoint_table, site_inputs
 from telepass.tdpc import resolve
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -58,9 +59,9 @@ def main() -> None:
     print(f"paper scenario, preset extended, median of {args.repeat} after a warm-up")
     print(f"  C and telepass agree bit for bit on q_m, q_s, H (end) and damper energy: "
           f"{'yes' if all(same) else 'NO ' + str(same)}")
-    inputs = kernel_inputs(sc, resolve(sc.tdpc, "extended"))
+    inputs = site_inputs(sc, resolve(sc.tdpc, "extended"))
     out = np.zeros((len(SIGNALS), sc.n_samples + 1))
-    kernel = median_seconds(lambda: run_kernel(*inputs, out), args.repeat)
+    kernel = median_seconds(lambda: run_sites(*inputs, out), args.repeat)
     cached = median_seconds(lambda: telepass.simulate(sc, "extended"), args.repeat)
 
     def cold():
@@ -69,7 +70,7 @@ def main() -> None:
 
     uncached = median_seconds(cold, args.repeat)
     print(f"  C (set-point table, kernel, metric sums)   {c[0] * 1e3:7.2f} ms")
-    print(f"  telepass run_kernel alone                  {kernel * 1e3:7.2f} ms "
+    print(f"  telepass run_sites (the loop) alone        {kernel * 1e3:7.2f} ms "
           f"({kernel / c[0]:.2f} x C)")
     print(f"  telepass simulate(), set-point cached      {cached * 1e3:7.2f} ms "
           f"({cached / c[0]:.2f} x C)")
