@@ -55,7 +55,8 @@ def run_batch(masters, slaves, q0_read, dev, q0, human, sp_tables, sp_index, wal
                                stiffs[r, :n_segs[r]], noise[r], received_f[r, :width],
                                received_b[r, :width], n, n_sub[r], out)
         presses = np.empty(((n + 1) // 2 + 1, N_PRESS_FIELDS))  # press_capacity(n + 1)
-        summarise(out, n_valid[r], n + 1, seg_starts, summary[r], rows[r], presses)
+        x_d = sp_tables[sp_index[r]][0, ::2 * n_sub[r]][:n + 1]  # the set-point at samples
+        summarise(out, n_valid[r], n + 1, seg_starts, summary[r], x_d, rows[r], presses)
         if keep:
             series[r, :, :n_valid[r]] = out[:, :n_valid[r]]
             series[r, :, n_valid[r]:] = np.nan  # after a divergence: no data, not zeros

@@ -53,8 +53,8 @@ class Arrivals:
     arrival: np.ndarray  # int64, (n_samples,): sample at which packet i arrives; -1 if lost
     sent: int
     lost: int
-    mean_delay: float  # s, over delivered packets
-    max_delay: float  # s
+    mean_delay: float  # s, over the packets that arrived within the run
+    max_delay: float  # s, the same
     reordered: int  # delivered packets that arrived after a packet sent later (RFC 4737)
 
 
@@ -119,7 +119,7 @@ def arrivals(d: Direction, n_samples: int, sample_rate: float, seed: int,
     np.maximum.at(newest, arrival[inside], inside)
     received = np.maximum.accumulate(newest)
     arrival[lost] = -1
-    delays = (arrival[delivered] - delivered) / sample_rate
+    delays = (arrival[inside] - inside) / sample_rate  # of the packets that arrived in the run
     received.setflags(write=False)
     arrival.setflags(write=False)
     return Arrivals(received=received, arrival=arrival, sent=n_samples,

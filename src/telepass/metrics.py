@@ -31,7 +31,6 @@ from numba import njit
 from telepass.channel import statistics as channel_statistics
 from telepass.contact import (
     DIVERGED,
-    P_LAST_SEG,
     P_MAX_REBOUND,
     P_REBOUNDS,
     P_SEG,
@@ -39,10 +38,11 @@ from telepass.contact import (
     PRESS_FIELDS,
     VERDICTS,
     contact_parameters,
+    felt_stiffness,
+    fit_add,
     press_table,
-    slope,
 )
-from telepass.kernel import F_E, F_H, F_PAS, F_PAS_S, H_ROW, Q_M, Q_S
+from telepass.kernel import F_E, F_H, F_PAS, F_PAS_S, H_ROW, Q_M, Q_S, V_M, V_S
 from telepass.scenario import Scenario
 
 # Row layout: the whole-run figures, then SEGMENT_FIELDS for each segment.
@@ -58,13 +58,15 @@ _N_RUN, _N_SEG, _N_PHASE = len(RUN_FIELDS), len(SEGMENT_FIELDS), len(PHASE_FIELD
 S_PHASE = 6  # free-space fields start here, contact fields _N_PHASE later
 S_STIFFNESS = S_PHASE + 2 * _N_PHASE
 # Fields whose NaN means "undefined here", not an overflow.
-OPTIONAL = {"diverged_at", "damper_share", "felt_stiffness", "rebound_ratio",
+OPTIONAL = {"diverged_at", "damper_share", "felt_stiffness", "rebound_ratio", "restitution",
+            "impact_ratio",
             "scaled_wall_stiffness"}
 # Unit of each metric, by the last part of its (flattened) name.
 UNITS = {"duration": "s", "damper_energy": "J", "damper_force_rms": "N", "max_penetration": "m",
          "position_tracking_rms": "m", "force_tracking_rms": "N", "damper_share": "1",
          "felt_force_rms": "N", "felt_stiffness": "N/m", "scaled_wall_stiffness": "N/m",
-         "rebound_ratio": "1", "peak_penetration": "m", "energy_balance_min": "J",
+         "rebound_ratio": "1", "restitution": "1", "impact_ratio": "1",
+         "peak_penetration": "m", "energy_balance_min": "J",
          "energy_balance_max": "J", "diverged_at": "s", "start": "s", "end": "s",
          "stiffness": "N/m", "contact_episodes": "1", "diverged": "1", "verdict": "1",
          "press_count": "1", "sent": "1", "lost": "1", "mean_delay": "s",
@@ -94,21 +96,24 @@ def summary_parameters(scenario: Scenario) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def summarise(out, n_valid, n_total, starts, params, row, presses):
+def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
     """Fill `row` (RUN_FIELDS, SEGMENT_FIELDS) and `presses` from `out[:, :n_valid]`.
 
-    `params` = `summary_parameters`; `presses` has `press_capacity(n_valid)` rows or more.
-    Returns the number of presses.
+    `params` = `summary_parameters`; `x_d` = the operator's set-point at each sample (or
+    empty when unknown: presses are then split by the gap alone); `presses` has
+    `press_capacity(n_valid)` rows or more. Returns the number of presses.
     """
     sample_rate, q_w, mu, lam = params[0], params[1], params[2], params[3]
     n_seg = starts.shape[0]
     diverged = n_valid < n_total
     row[:] = 0.0
-    n_press = press_table(out[Q_S], out[Q_M], out[F_H], n_valid, diverged, sample_rate, q_w,
-                          starts, params[4:], presses)
+    pushing = mu * x_d[:n_valid] < q_w  # the operator's intent, seen at the slave
+    n_press = press_table(out[Q_S], out[V_S], out[Q_M], out[V_M], out[F_H], pushing, n_valid,
+                          diverged, sample_rate, q_w, starts, params[4:], presses)
     # per segment and phase: sums of F_pas^2, |F_pas|^2 (master), F_h^2, e_q^2, e_F^2, count
     sums = np.zeros((n_seg, 2, 6))
-    fit = np.zeros((n_seg, 6))  # x0, n, sx, sy, sxx, sxy of -F_h on q_m in contact
+    fit_A, fit_b = np.zeros((n_seg, 4, 4)), np.zeros((n_seg, 4))  # felt force, in contact
+    first_contact = np.full(n_seg, -1)
     H_min, H_max = math.inf, -math.inf
     err2, n_free = 0.0, 0
     seg = 0
@@ -133,15 +138,11 @@ def summarise(out, n_valid, n_total, starts, params, row, presses):
             if k == 0 or not was_in_contact:
                 row[base + S_EPISODES] += 1.0
             row[base + S_PENETRATION] = max(row[base + S_PENETRATION], q_w - q_s)
-            f = fit[seg]
-            if f[1] == 0.0:
-                f[0] = out[Q_M, k]
-            x = out[Q_M, k] - f[0]
-            f[1] += 1.0
-            f[2] += x
-            f[3] += felt
-            f[4] += x * x
-            f[5] += x * felt
+            if first_contact[seg] < 0:
+                first_contact[seg] = k
+            a_m = (out[V_M, k] - out[V_M, k - 1]) * sample_rate if k > 0 else 0.0
+            fit_add(fit_A[seg], fit_b[seg], out[Q_M, k] - out[Q_M, first_contact[seg]],
+                    out[V_M, k], a_m, felt)
         else:
             err2 += e_q * e_q
             n_free += 1
@@ -159,12 +160,11 @@ def summarise(out, n_valid, n_total, starts, params, row, presses):
         was_in_contact = in_contact
     for i in range(n_press):
         p = presses[i]
-        for j in range(int(p[P_SEG]), int(p[P_LAST_SEG]) + 1):
-            base = _N_RUN + _N_SEG * j
-            row[base + S_VERDICT] = max(row[base + S_VERDICT], p[P_VERDICT])
-            row[base + S_PRESSES] += 1.0
-            row[base + S_REBOUNDS] += p[P_REBOUNDS]
-            row[base + S_MAX_REBOUND] = max(row[base + S_MAX_REBOUND], p[P_MAX_REBOUND])
+        base = _N_RUN + _N_SEG * int(p[P_SEG])
+        row[base + S_VERDICT] = max(row[base + S_VERDICT], p[P_VERDICT])
+        row[base + S_PRESSES] += 1.0
+        row[base + S_REBOUNDS] += p[P_REBOUNDS]
+        row[base + S_MAX_REBOUND] = max(row[base + S_MAX_REBOUND], p[P_MAX_REBOUND])
     for i in range(n_seg):
         base = _N_RUN + _N_SEG * i
         if diverged and (i + 1 == n_seg or starts[i + 1] * sample_rate > n_valid):
@@ -179,8 +179,7 @@ def summarise(out, n_valid, n_total, starts, params, row, presses):
                 row[at + 4] = math.sqrt(s[2] / s[5])
                 row[at + 5] = math.sqrt(s[4] / s[5])
             row[at + 6] = math.sqrt(s[1] / s[2]) if s[2] > 0 else math.nan
-        f = fit[i]
-        row[base + S_STIFFNESS] = -slope(f[1], f[2], f[3], f[4], f[5])
+        row[base + S_STIFFNESS] = felt_stiffness(fit_A[i], fit_b[i])
     row[0] = H_min if n_valid else 0.0
     row[1] = H_max if n_valid else 0.0
     row[3] = math.sqrt(err2 / n_free) if n_free else 0.0
@@ -225,7 +224,7 @@ def metrics_dict(row: np.ndarray, scenario: Scenario,
                                                      * seg.stiffness)
         if presses is not None:
             entry["presses"] = [_press_dict(p, scenario.sample_rate, flags)
-                                for p in presses if p[P_SEG] <= i <= p[P_LAST_SEG]]
+                                for p in presses if int(p[P_SEG]) == i]
         segments.append(entry)
     return {"segments": segments, **run, "non_finite": bool(flags),
             "channel": channel_statistics(scenario)}
@@ -237,19 +236,30 @@ def _press_dict(p: np.ndarray, sample_rate: float, flags: list[str]) -> dict[str
             "verdict": VERDICTS[int(values["verdict"])], "rebounds": int(values["rebounds"]),
             "max_rebound": _clean(values["max_rebound"], "max_rebound", flags),
             "rebound_ratio": _clean(values["rebound_ratio"], "rebound_ratio", flags),
+            "restitution": _clean(values["restitution"], "restitution", flags),
+            "impact_ratio": _clean(values["impact_ratio"], "impact_ratio", flags),
             "peak_penetration": _clean(values["peak_penetration"], "peak_penetration", flags),
             "contact_episodes": int(values["contact_episodes"]),
-            "felt_stiffness": _clean(values["felt_stiffness"], "felt_stiffness", flags)}
+            "felt_stiffness": _clean(values["felt_stiffness"], "felt_stiffness", flags),
+            "complete": bool(values["complete"])}
+
+
+def setpoint_at_samples(scenario: Scenario, n_samples: int) -> np.ndarray:
+    """The operator's set-point x_d at samples k = 0 .. n_samples - 1."""
+    from telepass.models import setpoint
+
+    return setpoint(scenario.human.setpoint, np.arange(n_samples) / scenario.sample_rate)[0]
 
 
 def run_summary(scenario: Scenario, out: np.ndarray, n_valid: int
                 ) -> tuple[np.ndarray, np.ndarray]:
-    """The `summarise` row and press table of one kernel output (`out` of `run_kernel`)."""
+    """The `summarise` row and press table of one kernel output (`out` of `run_sites`)."""
     row = np.empty(row_length(len(scenario.environment.segments)))
     presses = np.empty((press_capacity(n_valid), len(PRESS_FIELDS)))
     n = summarise(out, n_valid, out.shape[1],
                   np.array([seg.start for seg in scenario.environment.segments]),
-                  summary_parameters(scenario), row, presses)
+                  summary_parameters(scenario), setpoint_at_samples(scenario, out.shape[1]),
+                  row, presses)
     return row, presses[:n]
 
 

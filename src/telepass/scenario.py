@@ -184,6 +184,18 @@ class Channel(ChannelDirection):
     forward: ChannelOverride = ChannelOverride()
     backward: ChannelOverride = ChannelOverride()
 
+    @model_validator(mode="after")
+    def _feasible_bursts(self) -> Channel:
+        # Gilbert-Elliott with mean bursts of B packets leaves at least one good packet
+        # between bursts on average: its loss stays below B / (1 + B).
+        for name in ("forward", "backward"):
+            d = self.direction(name)
+            if d.loss_model == "gilbert-elliott" and d.loss >= d.burst / (1.0 + d.burst):
+                key = "loss" if getattr(self, name).loss is None else f"{name}.loss"
+                raise ValueError(f"{key}: {d.loss} is not reachable with gilbert-elliott bursts "
+                                 f"of {d.burst:g} packets (below {d.burst / (1 + d.burst):.3g})")
+        return self
+
     def direction(self, name: str) -> ChannelDirection:
         """The resolved parameters of `forward` or `backward`."""
         override = getattr(self, name).model_dump(exclude_none=True)

@@ -124,3 +124,26 @@ def test_scenario_channel_keys_apply_to_both_directions_unless_overridden():
         load_scenario("paper", ["channel.loss=1.0"])  # a channel that loses everything
     with pytest.raises(ScenarioError, match="channel.forward.burst"):
         load_scenario("paper", ["channel.forward.burst=0.5"])  # bursts are >= 1 packet
+
+
+def test_unreachable_gilbert_elliott_losses_are_refused():
+    from telepass.errors import ScenarioError
+    from telepass.loading import load_scenario
+
+    # bursts of 3 packets need a good packet between them on average: loss < 3 / 4
+    with pytest.raises(ScenarioError, match="channel.loss: 0.9 is not reachable"):
+        load_scenario("paper", ["channel.loss=0.9", "channel.loss_model=gilbert-elliott"])
+    with pytest.raises(ScenarioError, match="channel.backward.loss"):
+        load_scenario("paper", ["channel.backward.loss=0.6", "channel.burst=1.0",
+                                "channel.loss_model=gilbert-elliott"])
+    ok = load_scenario("paper", ["channel.loss=0.7", "channel.loss_model=gilbert-elliott"])
+    table = arrivals(ok.channel.direction("forward"), 200_000, RATE, seed=5)
+    assert abs((table.arrival == -1).mean() - 0.7) < 0.01
+
+
+def test_delay_statistics_count_only_packets_that_arrived_in_the_run():
+    table = arrivals(Direction(delay=0.1, jitter=0.05, order="newest"), 2000, RATE, seed=6)
+    arrived = (table.arrival >= 0) & (table.arrival < 2000)
+    delays = (table.arrival[arrived] - np.flatnonzero(arrived)) / RATE
+    assert table.mean_delay == pytest.approx(delays.mean())
+    assert table.max_delay == delays.max() <= 0.15

@@ -12,7 +12,8 @@ from telepass.metrics import RUN_FIELDS, SEGMENT_FIELDS, metrics_dict, row_lengt
 
 # 10 Hz (T = 0.1 s), wall at q_w = 0, segments from 0 s and 0.3 s, mu = 1, lam = 0.5;
 # press_gap 0.15 s (1.5 samples), rebound threshold 5 % of the peak, floor 1 um, ratio 0.9.
-# contact (q_s < 0):  F T T | F T F   -> one press over samples 1-4 with a 0.1 m rebound at 3
+# contact (q_s < 0):  F T T | F T F   -> a press over samples 1-2, ended by the segment
+# boundary at 0.3 s (the wall changes), and one at sample 4 that the end of the run cuts off
 Q_S_ = [0.1, -0.1, -0.2, 0.1, -0.1, 0.2]
 Q_M_ = [0.0, 0.01, 0.03, 0.06, 0.10, 0.15]
 F_PAS_ = [-1.0, -2.0, 0.0, -3.0, -4.0, -5.0]
@@ -28,7 +29,7 @@ def _summary(n_valid=6):
     out[F_H], out[F_E] = F_H_, F_E_
     row = np.zeros(row_length(2))
     presses = np.zeros((4, len(PRESS_FIELDS)))
-    n = summarise(out, n_valid, 6, np.array([0.0, 0.3]), PARAMS, row, presses)
+    n = summarise(out, n_valid, 6, np.array([0.0, 0.3]), PARAMS, np.zeros(0), row, presses)
     run = dict(zip(RUN_FIELDS, row[:len(RUN_FIELDS)], strict=True))
     width = len(SEGMENT_FIELDS)
     segs = [dict(zip(SEGMENT_FIELDS, row[len(RUN_FIELDS) + width * i:][:width], strict=True))
@@ -44,16 +45,18 @@ def test_contact_episodes_penetration_and_durations():
     assert (s1["free.duration"], s1["contact.duration"]) == pytest.approx((0.2, 0.1))
 
 
-def test_one_press_across_the_segment_boundary_with_one_rebound():
-    # the 0.1 s flight at sample 3 is shorter than the gap, and 0.1 m > 5 % of 0.2 m
+def test_a_segment_boundary_ends_a_press():
+    # the 0.1 s flight at sample 3 would be a rebound, but the wall changes at 0.3 s
     _, segs, presses = _summary()
-    assert len(presses) == 1
-    p = dict(zip(PRESS_FIELDS, presses[0], strict=True))
-    assert (p["segment"], p["last_segment"], p["start"], p["end"]) == (0, 1, 1, 5)
-    assert (p["rebounds"], p["max_rebound"], p["peak_penetration"]) == (1, 0.1, 0.2)
+    assert len(presses) == 2
+    first, second = (dict(zip(PRESS_FIELDS, p, strict=True)) for p in presses)
+    assert (first["segment"], first["start"], first["end"], first["complete"]) == (0, 1, 3, 1)
+    assert (second["segment"], second["start"], second["end"], second["complete"]) == (1, 4, 5,
+                                                                                     0)
+    assert (first["rebounds"], first["peak_penetration"]) == (0, 0.2)
     for s in segs:
-        assert VERDICTS[int(s["verdict"])] == "decaying"
-        assert (s["press_count"], s["rebounds"], s["max_rebound"]) == (1, 1, 0.1)
+        assert VERDICTS[int(s["verdict"])] == "stable"
+        assert (s["press_count"], s["rebounds"], s["max_rebound"]) == (1, 0, 0.0)
 
 
 def test_damper_energy_and_rms_per_phase():
@@ -98,10 +101,10 @@ def test_tracking_balance_range_and_divergence():
     assert run["diverged"] == 0.0 and math.isnan(run["diverged_at"])
     stopped, segs, presses = _summary(n_valid=4)
     assert stopped["diverged"] == 1.0 and stopped["diverged_at"] == pytest.approx(0.4)
-    # the run stopped one sample into a flight of the open press: it diverged in that press,
-    # and at sample 4 (t = 0.4 s), in segment 1
-    assert VERDICTS[int(presses[0][PRESS_FIELDS.index("verdict")])] == "diverged"
-    assert [VERDICTS[int(s["verdict"])] for s in segs] == ["diverged", "diverged"]
+    # the run stopped at sample 4 (t = 0.4 s), in segment 1, after the first press had ended
+    # at the segment boundary
+    assert VERDICTS[int(presses[0][PRESS_FIELDS.index("verdict")])] == "stable"
+    assert [VERDICTS[int(s["verdict"])] for s in segs] == ["stable", "diverged"]
 
 
 def test_metrics_dict_turns_undefined_values_into_null_and_flags_overflow():
