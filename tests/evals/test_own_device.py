@@ -85,3 +85,23 @@ def test_a_wall_never_reached_is_no_evidence(phantom):
     assert report["instability_onset_ke"] is None
     assert all(e["none_stable"] is None for e in report["per_ke"])
     assert "4 map points gave no evidence" in summary_markdown(report)
+
+
+def test_fast_taps_are_separate_presses_not_one_bouncing_press():
+    # an operator tapping at 1 Hz withdraws for about 0.9 s between taps: each tap is a press
+    # (found by an independent review: a gap from the grip period merged them)
+    segments = simulate(load_scenario("paper", ["human.setpoint.frequency=1.0"]),
+                        "none").metrics["segments"]
+    assert [s["press_count"] for s in segments] == [7, 8]
+    assert all(s["verdict"] == "stable" for s in segments)
+
+
+def test_a_delayed_position_force_chain_bounces():
+    # 50 ms one way: the slave is thrown off 148 mm after a 20 mm impact on the 2000 N/m wall
+    # and comes back faster than it hit; a single rebound per press is enough to call it
+    segments = simulate(load_scenario("paper", ["channel.delay=0.05"]), "none").metrics[
+        "segments"]
+    for s in segments:
+        (press,) = s["presses"]
+        assert press["verdict"] == "bouncing"
+        assert press["restitution"] > 1.0 or press["impact_ratio"] >= 0.9
