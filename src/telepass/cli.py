@@ -29,6 +29,7 @@ from typer.core import TyperGroup
 from telepass._version import __version__
 from telepass.errors import ScenarioError
 from telepass.jsontext import to_json
+from telepass.outdirs import default_out
 from telepass.outputs import OutputDir
 from telepass.provenance import describe, runs
 
@@ -69,7 +70,9 @@ def _fail(message: str, code: int) -> typer.Exit:
     return typer.Exit(code)
 
 
-def _write_failed(directory: Path | None, exc: OSError) -> typer.Exit:
+def _write_failed(directory: Path | None, exc: OSError | ScenarioError) -> typer.Exit:
+    if isinstance(exc, ScenarioError):  # a foreign file appeared, or a symlink, meanwhile
+        return _fail(str(exc), 2)
     return _fail(f"{directory}: cannot write output: {exc.strerror or exc}", 1)
 
 
@@ -120,7 +123,7 @@ def run(
         sc = load_scenario(scenario or "paper", set_ or [])
         presets = tdpc or (MAIN_JOB_PRESETS if scenario is None else [sc.tdpc.preset])
         labels = [resolve(sc.tdpc, p).label for p in presets]  # what each run is called
-        directory = out or Path("telepass-out") / sc.name
+        directory = out or default_out(sc.name)
         target = OutputDir(directory, "run").claim(
             ["metrics.json", *(f"timeseries-{label}.csv" for label in labels),
              *(f"figure-{label}.{ext}" for label in labels for ext in formats),
@@ -142,7 +145,7 @@ def run(
                 target.write(f"figure-compare.{ext}", lambda p: plot_compare(results, p))
         target.write_text("metrics.json", text)
         target.finish()
-    except OSError as exc:
+    except (OSError, ScenarioError) as exc:
         raise _write_failed(directory, exc) from None
     if as_json:
         sys.stdout.write(text)
@@ -243,7 +246,7 @@ def design(
                 target.write(f"design-re-zin.{ext}", lambda p: plot_re_zin(sc, ke, p))
                 target.write(f"design-eta.{ext}", lambda p: plot_eta(sc, p))
             target.finish()
-        except OSError as exc:
+        except (OSError, ScenarioError) as exc:
             raise _write_failed(out, exc) from None
     if as_json:
         sys.stdout.write(to_json(describe(report, sc, set_, _command(ctx))))
@@ -346,7 +349,7 @@ def sweep(
             raise ScenarioError("--grid", None, "give at least one KEY=SPEC")
         axes = parse_grid(grid)
         sc = load_scenario(scenario, set_ or [])
-        directory = out or Path("telepass-out") / f"sweep-{sc.name}"
+        directory = out or default_out(sc.name, "sweep-")
         executor = make_executor(workers, scheduler)
         with _progress_bar(f"sweep {sc.name}") as progress:  # the sweep applies --set itself
             ds = run_sweep(scenario, axes, tdpc, executor=executor, out=directory,
@@ -397,7 +400,7 @@ def complementarity(
     try:
         formats = _formats(fmt)
         sc = load_scenario(scenario, set_ or [])
-        directory = out or Path("telepass-out") / f"complementarity-{sc.name}"
+        directory = out or default_out(sc.name, "complementarity-")
         target = OutputDir(directory, "complementarity").claim(
             ["complementarity.json", "summary.md",
              *(f"complementarity-{kind}.{ext}" for kind in ("energy", "map") for ext in formats)])
@@ -417,7 +420,7 @@ def complementarity(
         target.write_text("summary.md", summary)
         target.write_text("complementarity.json", text)
         target.finish()
-    except OSError as exc:
+    except (OSError, ScenarioError) as exc:
         raise _write_failed(directory, exc) from None
     if as_json:
         sys.stdout.write(text)

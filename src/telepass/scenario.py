@@ -7,6 +7,7 @@ Unknown keys, wrong types, NaN/inf and out-of-range values are rejected by pydan
 from __future__ import annotations
 
 import math
+import unicodedata
 from typing import Annotated, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
@@ -23,6 +24,13 @@ def _squarable(value: float) -> float:
     """A number the build squares: refused when its square overflows to inf."""
     if math.isinf(value * value):
         raise ValueError("is too large to compute with (its square overflows to inf)")
+    return value
+
+
+def _one_line(value: str) -> str:
+    """A name: no control character (NUL, newline, ...), so it stays one line and a file name."""
+    if any(unicodedata.category(c) == "Cc" for c in value):
+        raise ValueError("must not hold control characters such as NUL or a newline")
     return value
 
 
@@ -155,7 +163,7 @@ MAX_SAMPLES = 100_000_000
 
 
 class Scenario(_Strict):
-    name: str = Field(min_length=1)
+    name: Annotated[str, Field(min_length=1), AfterValidator(_one_line)]
     description: str = ""
     duration: Positive  # s
     sample_rate: Representable = 1000.0  # Hz

@@ -110,6 +110,13 @@ CASES = [
     (None, ["sweep", "paper", "--grid", "slave.mass=1e-320,1"], "--grid: slave.mass: is too small"),
     (None, ["complementarity", "paper", "--set", "sample_rate=1e-320"],
      "--set: sample_rate: is too small to compute with"),
+    # A name names the default output directory: no NUL, no newline.
+    (('name = "p"', 'name = "p\\nq"'), ["run"], "name: must not hold control characters"),
+    (('name = "p"', 'name = "p\\u0000q"'), ["run"], "name: must not hold control characters"),
+    (None, ["sweep", "paper", "--grid", "controller.kv=60,80", "--set", 'name="a\\nb"'],
+     "--set: name: must not hold control characters"),
+    (None, ["complementarity", "paper", "--set", 'name="a\\u0000b"'],
+     "--set: name: must not hold control characters"),
 ]
 
 

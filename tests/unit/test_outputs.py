@@ -1,13 +1,21 @@
 """--out never overwrites what telepass did not write; failed writes leave no partial files."""
 
 import errno
+import importlib
 import json
+import subprocess
+import sys
+import threading
+from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
 import telepass
+from telepass import outlock
 from telepass.cli import app
+from telepass.outdirs import default_out, slug
+from telepass.outlock import LOCK
 from telepass.outputs import RECORD, OutputDir
 
 runner = CliRunner()
@@ -119,25 +127,20 @@ def test_a_previous_release_record_is_read_and_upgraded(tmp_path):
     assert "metrics.json" in record["commands"]["run"]
 
 
-def test_stale_removal_touches_only_plain_recorded_regular_files_of_this_command(tmp_path):
-    outside = tmp_path / "outside.txt"
+def test_stale_removal_touches_only_recorded_regular_files_of_this_command(tmp_path):
     directory = tmp_path / "d"
-    (directory / "sub").mkdir(parents=True)
-    (directory / "folder").mkdir()
-    for name in ("old.txt", "sub/x.txt", "shared.txt", "target.txt"):
+    (directory / "folder").mkdir(parents=True)
+    for name in ("old.txt", "shared.txt", "target.txt"):
         (directory / name).write_text(name)
-    outside.write_text("outside")
     (directory / "link.txt").symlink_to(directory / "target.txt")
     (directory / RECORD).write_text(json.dumps({"format": "telepass-outputs/2", "commands": {
-        "cmd": ["old.txt", "../outside.txt", "sub/x.txt", "link.txt", "folder", "shared.txt",
-                "missing.txt", RECORD],
+        "cmd": ["old.txt", "link.txt", "folder", "shared.txt", "missing.txt"],
         "other": ["shared.txt"]}}))
     out = OutputDir(directory, "cmd").claim(["new.txt"])
     out.write_text("new.txt", "new\n")
     assert out.finish() == ["old.txt"]
     assert not (directory / "old.txt").exists()
-    assert outside.read_text() == "outside"
-    assert (directory / "sub" / "x.txt").exists() and (directory / "folder").is_dir()
+    assert (directory / "folder").is_dir()
     assert (directory / "link.txt").is_symlink() and (directory / "target.txt").exists()
     assert (directory / "shared.txt").exists()
     assert _record(directory)["commands"] == {"cmd": ["new.txt"], "other": ["shared.txt"]}
@@ -157,3 +160,206 @@ def test_stale_files_stay_until_every_new_file_is_written(tmp_path):
         again.write("second.txt", disk_full)
     assert (tmp_path / "old.txt").read_text() == "old\n"  # the run did not finish
     assert "old.txt" in _record(tmp_path)["commands"]["cmd"]  # a later run still removes it
+
+
+# --- a scenario name is never a path ---------------------------------------------------------
+
+@pytest.mark.parametrize(("name", "expected"), [
+    ("paper", "paper"), ("../../escape", "escape"), ("/etc/cron.d", "etc-cron.d"),
+    ("a\\b/c", "a-b-c"), ("..", "scenario"), ("x/../y", "x-y"), (".hidden", "hidden"),
+    ("my run+1", "my-run+1"), ("ünïcode", "ünïcode")])
+def test_a_slug_is_one_plain_file_name(name, expected):
+    assert slug(name) == expected
+    assert default_out(name, "sweep-") == Path("telepass-out") / f"sweep-{expected}"
+
+
+def test_long_names_are_cut_and_kept_apart_by_a_hash():
+    a, b = slug("x" * 300 + "a"), slug("x" * 300 + "b")
+    assert a != b and len(a) <= 80 and len(b) <= 80 and a.startswith("xxx")
+
+
+@pytest.mark.parametrize(("args", "prefix"), [
+    (["run", "paper", *SHORT], ""),
+    (["sweep", "paper", "--grid", "controller.kv=60,80", "--tdpc", "none",
+      "--set", "duration=0.5"], "sweep-"),
+    (["complementarity", "paper", "--ke", "300,3000", "--mu-lambda", "0.2,2",
+      "--set", "duration=2"], "complementarity-")])
+def test_default_directories_stay_under_telepass_out_whatever_the_name(tmp_path, monkeypatch,
+                                                                       args, prefix):
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    result = runner.invoke(app, [*args, "--set", 'name="../../escape"'])
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["work"]  # nothing next to it
+    assert [p.name for p in work.iterdir()] == ["telepass-out"]
+    assert [p.name for p in (work / "telepass-out").iterdir()] == [f"{prefix}escape"]
+
+
+# --- the record: only a telepass record is read, written or followed ------------------------
+
+FOREIGN_RECORDS = [
+    "my notes\n",
+    '{"settings": true}\n',
+    '{"format": "telepass-outputs/9", "commands": {}}\n',
+    '{"format": "telepass-outputs/2", "commands": {"run": "metrics.json"}}\n',
+    '{"format": "telepass-outputs/2", "commands": {"run": ["../outside.txt"]}}\n',
+    '{"format": "telepass-outputs/2", "commands": {"run": ["sub/x.txt"]}}\n',
+    '{"format": "telepass-outputs/2", "commands": {"run": [".telepass-outputs.json"]}}\n',
+    '{"format": "telepass-outputs/2", "commands": {}, "unattributed": ["/etc/passwd"]}\n',
+    '["metrics.json", ".."]\n',
+    '["metrics.json", 3]\n',
+]
+
+
+@pytest.mark.parametrize("text", FOREIGN_RECORDS)
+def test_a_record_that_is_not_telepass_s_is_refused_and_kept(tmp_path, text):
+    (tmp_path / "outside.txt").write_text("outside\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / RECORD).write_text(text)
+    result = runner.invoke(app, ["run", "paper", *SHORT, "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "is not a telepass output record" in lines[0], result.stderr
+    assert (out / RECORD).read_text() == text
+    assert [p.name for p in out.iterdir()] == [RECORD]
+    assert (tmp_path / "outside.txt").read_text() == "outside\n"
+
+
+def test_a_symlink_where_an_output_goes_is_refused_even_when_recorded(tmp_path):
+    target = tmp_path / "precious.txt"
+    target.write_text("precious\n")
+    out = tmp_path / "out"
+    assert runner.invoke(app, ["run", "paper", *SHORT, "--out", str(out)]).exit_code == 0
+    (out / "metrics.json").unlink()
+    (out / "metrics.json").symlink_to(target)  # recorded as telepass's, now a link
+    result = runner.invoke(app, ["run", "paper", *SHORT, "--out", str(out)])
+    assert result.exit_code == 2
+    assert "metrics.json is a symbolic link" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert (out / "metrics.json").is_symlink() and target.read_text() == "precious\n"
+
+
+def test_a_symlinked_record_is_refused_and_not_followed(tmp_path):
+    elsewhere = tmp_path / "elsewhere.json"
+    elsewhere.write_text(json.dumps({"format": "telepass-outputs/2", "commands": {}}))
+    before = elsewhere.read_text()
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / RECORD).symlink_to(elsewhere)
+    result = runner.invoke(app, ["run", "paper", *SHORT, "--out", str(out)])
+    assert result.exit_code == 2 and "is a symbolic link" in result.stderr
+    assert elsewhere.read_text() == before and [p.name for p in out.iterdir()] == [RECORD]
+
+
+def test_a_file_that_appears_after_the_claim_is_not_clobbered(tmp_path):
+    out = OutputDir(tmp_path, "cmd").claim(["data.txt"])
+    (tmp_path / "data.txt").write_text("theirs\n")
+    with pytest.raises(telepass.ScenarioError, match="data.txt appeared while telepass was"):
+        out.write_text("data.txt", "ours\n")
+    assert (tmp_path / "data.txt").read_text() == "theirs\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["data.txt"]  # not recorded, lock freed
+
+
+def test_a_file_that_appears_during_the_write_is_not_clobbered(tmp_path):
+    out = OutputDir(tmp_path, "cmd").claim(["data.txt"])
+
+    def racing(path):
+        path.write_text("ours\n")
+        (tmp_path / "data.txt").write_text("theirs\n")  # after every check, before the rename
+
+    with pytest.raises(telepass.ScenarioError, match="appeared while telepass was writing it"):
+        out.write("data.txt", racing)
+    assert (tmp_path / "data.txt").read_text() == "theirs\n"
+    assert not [p for p in tmp_path.iterdir() if ".tmp" in p.name]
+
+
+def test_the_cli_refuses_in_one_line_a_file_that_appeared_while_it_computed(tmp_path,
+                                                                             monkeypatch):
+    module = importlib.import_module("telepass.simulate")  # telepass.simulate: the function
+    real = module.simulate
+
+    def simulate_then_someone_writes(*args, **kwargs):
+        result = real(*args, **kwargs)
+        (tmp_path / "figure-none.png").write_bytes(b"theirs")
+        return result
+
+    monkeypatch.setattr(module, "simulate", simulate_then_someone_writes)
+    result = runner.invoke(app, ["run", "paper", *SHORT, "--out", str(tmp_path)])
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "figure-none.png appeared while telepass" in lines[0]
+    assert (tmp_path / "figure-none.png").read_bytes() == b"theirs"
+
+
+# --- one command at a time per directory ------------------------------------------------------
+
+def test_threads_writing_into_one_directory_lose_no_record_entry(tmp_path):
+    def command(i):
+        out = OutputDir(tmp_path, f"cmd{i}").claim([f"{i}-{k}.txt" for k in range(15)])
+        for k in range(15):
+            out.write_text(f"{i}-{k}.txt", f"{i} {k}\n")
+        out.finish()
+
+    threads = [threading.Thread(target=command, args=(i,)) for i in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    commands = _record(tmp_path)["commands"]
+    assert commands == {f"cmd{i}": sorted(f"{i}-{k}.txt" for k in range(15)) for i in range(6)}
+    assert not (tmp_path / LOCK).exists()
+
+
+HOLDER = """
+import sys, time
+from telepass.outputs import OutputDir
+out = OutputDir(sys.argv[1], "other")
+out.write_text("other.txt", "other\\n")
+print("holding", flush=True)
+time.sleep(1.5)
+out.finish()
+"""
+
+
+def test_a_second_command_waits_for_the_first_then_runs(tmp_path):
+    holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(tmp_path)],
+                              stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline() == "holding\n"
+    result = runner.invoke(app, ["run", "paper", *SHORT, "--out", str(tmp_path)])
+    assert holder.wait(timeout=60) == 0
+    assert result.exit_code == 0, result.output
+    waiting = [line for line in result.stderr.splitlines() if "waiting for another" in line]
+    assert len(waiting) == 1 and str(tmp_path) in waiting[0]
+    commands = _record(tmp_path)["commands"]
+    assert commands["other"] == ["other.txt"] and "metrics.json" in commands["run"]
+
+
+def test_waiting_is_bounded_and_ends_in_one_line(tmp_path, monkeypatch):
+    monkeypatch.setattr(outlock, "TIMEOUT", 0.3)
+    holder = OutputDir(tmp_path, "other")
+    holder.lock()
+    try:
+        result = runner.invoke(app, ["run", "paper", *SHORT, "--out", str(tmp_path)])
+    finally:
+        holder.close()
+    assert result.exit_code == 1
+    last = result.stderr.strip().splitlines()[-1]
+    assert "another telepass command is writing there (waited 0.3 s" in last
+    assert not (tmp_path / "metrics.json").exists()
+
+
+def test_leftover_temporaries_of_recorded_names_are_removed_by_the_next_command(tmp_path):
+    assert runner.invoke(app, ["run", "paper", *SHORT, "--out", str(tmp_path)]).exit_code == 0
+    killed = [".metrics.json.k1ll3d_x.tmp.json", ".figure-none.png.abcdefgh.tmp.png",
+              f".{RECORD}.zz99zz99.tmp.json"]
+    kept = [".notes.txt.abcdefgh.tmp.txt",  # not a name telepass wrote
+            ".metrics.json.abc.tmp.json"]  # not mkstemp's pattern
+    for name in killed + kept:
+        (tmp_path / name).write_text("half")
+    (tmp_path / ".figure-old.png.qwertyui.tmp.png").symlink_to(tmp_path / "metrics.json")
+    assert runner.invoke(app, ["run", "paper", *SHORT, "--out", str(tmp_path)]).exit_code == 0
+    names = {p.name for p in tmp_path.iterdir()}
+    assert not names & set(killed)
+    assert set(kept) | {".figure-old.png.qwertyui.tmp.png"} <= names

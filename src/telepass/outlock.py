@@ -1,0 +1,120 @@
+"""One telepass command at a time writes into a directory.
+
+A command takes an exclusive `flock` on `DIR/.telepass-outputs.lock` before its first write
+and holds it until its last (`OutputDir.finish`), so two commands never interleave their
+files or lose each other's record entries. A second command waits for the first, saying so
+once on stderr, for at most `TIMEOUT` seconds, then gives up with an OSError (EBUSY). The lock
+file is removed when released; one left by a killed command is simply taken over (the kernel
+drops a dead process's lock). After taking the lock the holder checks that the file it locked
+is still the one at that name, so a removal racing with a waiter never gives two holders.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+import stat
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from telepass.errors import ScenarioError
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no locking
+    fcntl = None  # type: ignore[assignment]
+
+LOCK = ".telepass-outputs.lock"
+TIMEOUT = 60.0  # s a second command waits for the first
+POLL = 0.05  # s
+
+
+def say_waiting(directory: Path, timeout: float) -> None:
+    sys.stderr.write(f"telepass: waiting for another telepass command writing to {directory} "
+                     f"(up to {timeout:g} s)\n")
+    sys.stderr.flush()
+
+
+class DirectoryLock:
+    """The lock of one output directory (made if missing)."""
+
+    def __init__(self, directory: Path, source: str = "--out"):
+        self.path = directory / LOCK
+        self.source = source
+        self.fd: int | None = None
+
+    @property
+    def held(self) -> bool:
+        return self.fd is not None
+
+    def acquire(self, timeout: float | None = None,
+                on_wait: Callable[[Path, float], None] | None = None) -> None:
+        if self.fd is not None:
+            return
+        timeout = TIMEOUT if timeout is None else timeout
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        deadline = None
+        while True:
+            fd = self._open()
+            if fcntl is None:
+                self.fd = fd
+                return
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                now = time.monotonic()
+                if deadline is None:
+                    deadline = now + timeout
+                    (on_wait or say_waiting)(self.path.parent, timeout)
+                if now >= deadline:
+                    raise OSError(errno.EBUSY, f"another telepass command is writing there "
+                                  f"(waited {timeout:g} s for {LOCK})") from None
+                time.sleep(POLL)
+                continue
+            if self._is_current(fd):
+                self.fd = fd
+                return
+            os.close(fd)  # released and removed while we waited: lock the new one
+
+    def _open(self) -> int:
+        flags = os.O_RDWR | os.O_CREAT | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0) | getattr(
+            os, "O_CLOEXEC", 0)
+        try:
+            fd = os.open(self.path, flags, 0o666)
+        except OSError as exc:
+            if exc.errno == errno.ELOOP:
+                raise ScenarioError(self.source, None, f"{self.path} is a symbolic link; "
+                                    "telepass never writes through one, remove it") from None
+            if exc.errno != errno.EISDIR:
+                raise
+            fd = None
+        info = None if fd is None else os.fstat(fd)
+        if info is None or not stat.S_ISREG(info.st_mode) or info.st_size:
+            if fd is not None:
+                os.close(fd)
+            raise ScenarioError(self.source, None, f"{self.path} exists and was not written by "
+                                "telepass; choose another --out or remove it")
+        return fd
+
+    def _is_current(self, fd: int) -> bool:
+        try:
+            now = os.lstat(self.path)
+        except FileNotFoundError:
+            return False
+        held = os.fstat(fd)
+        return (now.st_dev, now.st_ino) == (held.st_dev, held.st_ino)
+
+    def release(self) -> None:
+        if self.fd is None:
+            return
+        fd, self.fd = self.fd, None
+        try:
+            if self._is_current(fd):
+                with contextlib.suppress(OSError):  # a read-only directory now: leave it
+                    os.unlink(self.path)
+        finally:
+            os.close(fd)
