@@ -8,12 +8,15 @@ between processes.
 
 from __future__ import annotations
 
+import itertools
 import os
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import Future, ThreadPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from typing import Any
 
 from telepass.errors import ScenarioError
+
+IN_FLIGHT = 2  # chunks per worker submitted at a time (running, queued or not yet taken)
 
 
 class LocalExecutor:
@@ -36,10 +39,20 @@ class LocalExecutor:
             self._pool = None
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
+        """`fn(task)` of every task, as they finish. At most IN_FLIGHT tasks per worker are
+        queued, running or finished but not yet taken, and a taken result is not kept: what a
+        sweep holds in flight does not grow with its size."""
         assert self._pool is not None, "use the executor as a context manager"
-        futures: list[Future] = [self._pool.submit(fn, task) for task in tasks]
-        for future in as_completed(futures):
-            yield future.result()
+        pending = iter(tasks)
+        running: set[Future] = set()
+        while True:
+            for task in itertools.islice(pending, IN_FLIGHT * self.workers - len(running)):
+                running.add(self._pool.submit(fn, task))
+            if not running:
+                return
+            done, running = wait(running, return_when=FIRST_COMPLETED)
+            while done:
+                yield done.pop().result()
 
     def __repr__(self) -> str:
         return f"local ({self.workers} threads)"
@@ -95,12 +108,21 @@ class DaskExecutor:
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
         from distributed import as_completed as dask_as_completed
 
-        futures = [self._client.submit(fn, task, pure=False) for task in tasks]
+        pending = iter(tasks)
+        window = IN_FLIGHT * max(self.workers, 1)
+        futures = {self._client.submit(fn, task, pure=False)
+                   for task in itertools.islice(pending, window)}
+        finished = dask_as_completed(futures)
         try:
-            for future in dask_as_completed(futures):
+            for future in finished:  # as in LocalExecutor: IN_FLIGHT tasks per worker
+                futures.discard(future)
+                for task in itertools.islice(pending, 1):
+                    new = self._client.submit(fn, task, pure=False)
+                    futures.add(new)
+                    finished.add(new)
                 yield future.result()
         finally:
-            self._client.cancel(futures)
+            self._client.cancel(list(futures))
 
     def __repr__(self) -> str:
         return f"dask {self.address} ({self.workers} workers)"

@@ -9,6 +9,7 @@ that depends only on the number of points, so a resumed sweep finds the same chu
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -17,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from telepass import sweep_memory
 from telepass.batch import N_SIGNALS, run_scenarios
 from telepass.contact import VERDICTS
 from telepass.errors import ScenarioError
@@ -29,6 +31,8 @@ from telepass.outputs import OutputDir
 from telepass.provenance import Overrides, header, netcdf_attrs, preset_options
 from telepass.result import UNITS
 from telepass.scenario import Scenario
+from telepass.simulate import plant_substeps
+from telepass.sweep_netcdf import open_series, write_netcdf
 from telepass.sweep_store import SweepStore
 
 if TYPE_CHECKING:
@@ -54,6 +58,7 @@ def chunk_size(n_points: int) -> int:
 @dataclass(frozen=True)
 class ChunkTask:
     index: int
+    start: int  # flat index of its first point
     base: Scenario
     points: list[Point]
     columns: list[str]
@@ -75,29 +80,41 @@ def run_chunk(task: ChunkTask) -> tuple[int, dict[str, np.ndarray]]:
     return task.index, arrays
 
 
+def chunk_bounds(n_points: int) -> list[tuple[int, int, int]]:
+    """(index, first point, points) of each chunk."""
+    size = chunk_size(n_points)
+    return [(i, start, min(size, n_points - start))
+            for i, start in enumerate(range(0, n_points, size))]
+
+
+def chunk_tasks(base: Scenario, points: list[Point], keep_timeseries: bool) -> list[ChunkTask]:
+    columns = list(metric_columns(base))
+    return [ChunkTask(i, start, base, points[start:start + n], columns, keep_timeseries)
+            for i, start, n in chunk_bounds(len(points))]
+
+
 def run_points(base: Scenario, points: list[Point], executor=None,
-               out: OutputDir | None = None, manifest: dict[str, Any] | None = None,
-               keep_timeseries: bool = False,
+               store: SweepStore | None = None, keep_timeseries: bool = False,
                progress: Progress | None = None) -> dict[str, np.ndarray]:
     """Run every point; returns {"values": (points x columns), "series"?: (points x ...)}.
 
-    With `out`, finished chunks are stored there and those already there are not run again.
+    With `store` (opened), finished chunks are stored there and those already there are not
+    run again; kept time series then stay on disk (`SweepStore.series`) and are not returned.
     """
-    columns = list(metric_columns(base))
-    size = chunk_size(len(points))
-    tasks = [ChunkTask(i, base, points[start:start + size], columns, keep_timeseries)
-             for i, start in enumerate(range(0, len(points), size))]
-    results: dict[int, dict[str, np.ndarray]] = {}
-    store = None
-    if out is not None:
-        store = SweepStore(out, manifest or {}, OUTPUTS)
-        store.open()
+    tasks = chunk_tasks(base, points, keep_timeseries)
+    values = np.empty((len(points), len(metric_columns(base))))
+    series = None
+    if keep_timeseries and store is None:
+        series = np.empty((len(points), N_SIGNALS, base.n_samples + 1))
+    finished = set()
+    if store is not None:
         for task in tasks:
-            found = store.load(task.index, len(task.points), len(columns))
-            if found is not None and ("series" in found) == keep_timeseries:
-                results[task.index] = found
-    done = sum(len(tasks[i].points) for i in results)
-    todo = [task for task in tasks if task.index not in results]
+            found = store.load(store.expected(task.index, task.start, len(task.points)))
+            if found is not None:
+                values[task.start:task.start + len(task.points)] = found["values"]
+                finished.add(task.index)
+    done = sum(len(tasks[i].points) for i in finished)
+    todo = [task for task in tasks if task.index not in finished]
     if not todo and progress:
         progress(done, len(points))
     if todo:
@@ -105,18 +122,35 @@ def run_points(base: Scenario, points: list[Point], executor=None,
             if progress:  # once connected: a scheduler that cannot be reached fails first
                 progress(done, len(points))
             for index, arrays in ex.map_unordered(run_chunk, todo):
+                task = tasks[index]
+                rows = slice(task.start, task.start + len(task.points))
                 if store is not None:
-                    store.save(index, arrays)
-                results[index] = arrays
-                done += len(tasks[index].points)
+                    store.save(store.expected(index, task.start, len(task.points)),
+                               arrays["values"], arrays.get("series"))
+                values[rows] = arrays["values"]
+                if series is not None:
+                    series[rows] = arrays["series"]
+                done += len(task.points)
                 if progress:
                     progress(done, len(points))
-    ordered = [results[t.index] for t in tasks]
-    merged = {"values": np.concatenate([r["values"] for r in ordered])} if ordered else {
-        "values": np.zeros((0, len(columns)))}
-    if keep_timeseries and ordered:
-        merged["series"] = np.concatenate([r["series"] for r in ordered])
-    return merged
+    return {"values": values} if series is None else {"values": values, "series": series}
+
+
+def memory_need(base: Scenario, axes: dict[str, list[Any]], presets: list[str], executor,
+                keep_timeseries: bool, series_in_memory: bool) -> sweep_memory.Need:
+    """The memory the sweep will need (`telepass.sweep_memory`), from the axes alone."""
+    n_points = math.prod(len(v) for v in axes.values()) * len(presets)
+    variants = itertools.chain([base], (load_scenario(base, {key: value}, "--grid")
+                                        for key, values in axes.items() for value in values))
+    tables = {(sc.human.setpoint, sc.sample_rate, sc.n_samples, plant_substeps(sc))
+              for sc in variants}  # what the set-point table of a run depends on
+    executor = executor or LocalExecutor()
+    workers = executor.workers if isinstance(executor, LocalExecutor) else 1
+    size = chunk_size(n_points)
+    return sweep_memory.estimate(
+        n_points, len(metric_columns(base)), max(key[2] for key in tables) + 1,
+        max(key[3] for key in tables), workers, size, 1 if len(tables) == 1 else size,
+        keep_timeseries, series_in_memory)
 
 
 def sweep(scenario: Scenario | str, grid: dict[str, list[Any] | str],
@@ -132,6 +166,11 @@ def sweep(scenario: Scenario | str, grid: dict[str, list[Any] | str],
     `sweep.nc` and `sweep.csv` there and resumes a sweep that was interrupted. `overrides`
     (as for `load_scenario`) are applied to `scenario` and, with `command` (the command line;
     None from Python), recorded in the outputs (`telepass.provenance`).
+
+    A sweep that would need more memory than `telepass.sweep_memory` allows is refused before
+    any run. With `out` and `keep_timeseries`, the time series go to disk chunk by chunk and
+    the returned Dataset reads them lazily from `sweep.nc`; without `out` they are held in
+    memory, and a sweep whose series do not fit is refused (pass `out`).
     """
     base = load_scenario(scenario, overrides)
     axes = {k: parse_spec(k, v) if isinstance(v, str) else list(v) for k, v in grid.items()}
@@ -140,6 +179,8 @@ def sweep(scenario: Scenario | str, grid: dict[str, list[Any] | str],
     if keep_timeseries and ({"duration", "sample_rate"} & set(axes)):
         raise ScenarioError("--keep-timeseries", None, "needs one duration and sample_rate "
                             "for every run (they are swept)")
+    sweep_memory.check(memory_need(base, axes, presets, executor, keep_timeseries,
+                                   keep_timeseries and out is None), can_stream=out is None)
     points = grid_points(axes, presets)
     check_points(base, points)
     options = preset_options(base, presets)
@@ -147,18 +188,30 @@ def sweep(scenario: Scenario | str, grid: dict[str, list[Any] | str],
     described = {**header(base, overrides, command),
                  "tdpc_options": {o["label"]: o for o in options.values()}}
     manifest = {**described, "grid": axes, "tdpc": presets, "keep_timeseries": keep_timeseries}
-    target = OutputDir(out, "sweep") if out is not None else None
-    merged = run_points(base, points, executor, target, manifest, keep_timeseries, progress)
-    ds = to_dataset(base, axes, list(labels.values()), merged, netcdf_attrs(described))
-    if target is not None:
-        write_outputs(target, ds, list(axes), points, merged["values"], base, labels)
+    if out is None:
+        merged = run_points(base, points, executor, None, keep_timeseries, progress)
+        return to_dataset(base, axes, list(labels.values()), merged, netcdf_attrs(described))
+    target = OutputDir(out, "sweep")
+    try:
+        store = SweepStore(target, manifest, OUTPUTS, metric_columns(base),
+                           (N_SIGNALS, base.n_samples + 1) if keep_timeseries else None)
+        store.open()
+        merged = run_points(base, points, executor, store, keep_timeseries, progress)
+        ds = to_dataset(base, axes, list(labels.values()), merged, netcdf_attrs(described),
+                        base.n_samples + 1 if keep_timeseries else None)
+        ds = write_outputs(target, ds, list(axes), points, merged["values"], base, labels,
+                           store if keep_timeseries else None)
         target.finish()
+    finally:
+        target.close()
     return ds
 
 
 def to_dataset(base: Scenario, axes: dict[str, list[Any]], labels: list[str],
-               merged: dict[str, np.ndarray], provenance: dict[str, Any]) -> xr.Dataset:
-    """The Dataset; `labels` name the runs along `tdpc`, `provenance` goes into its attrs."""
+               merged: dict[str, np.ndarray], provenance: dict[str, Any],
+               samples: int | None = None) -> xr.Dataset:
+    """The Dataset; `labels` name the runs along `tdpc`, `provenance` goes into its attrs;
+    `samples`: the length of the `time` axis of series kept elsewhere (on disk)."""
     import xarray as xr
 
     dims = [*axes, "tdpc"]
@@ -174,6 +227,8 @@ def to_dataset(base: Scenario, axes: dict[str, list[Any]], labels: list[str],
             array = column.astype(bool) if kind is bool else (
                 column.astype(np.int64) if kind is int else column)
         data[name] = xr.Variable(dims, array, attrs={"units": metric_unit(name)})
+    if samples is not None:
+        coords["time"] = np.arange(samples) / base.sample_rate
     if "series" in merged:
         n = merged["series"].shape[-1]
         coords["time"] = np.arange(n) / base.sample_rate
@@ -186,10 +241,13 @@ def to_dataset(base: Scenario, axes: dict[str, list[Any]], labels: list[str],
 
 
 def write_outputs(out: OutputDir, ds: xr.Dataset, keys: list[str], points: list[Point],
-                  values: np.ndarray, base: Scenario, labels: dict[str, str]) -> None:
-    """`sweep.nc` (the Dataset, NetCDF-4) and `sweep.csv` (one row per point, the run's
-    label in the `tdpc` column), atomically."""
-    out.write("sweep.nc", lambda p: ds.to_netcdf(p, engine="netcdf4"))
+                  values: np.ndarray, base: Scenario, labels: dict[str, str],
+                  store: SweepStore | None = None) -> xr.Dataset:
+    """`sweep.nc` (the Dataset, NetCDF-4; with `store`, plus the time series from its chunk
+    files) and `sweep.csv` (one row per point, the run's label in the `tdpc` column),
+    atomically. Returns the Dataset, with the streamed series read lazily from `sweep.nc`."""
+    chunks = None if store is None else store.series(chunk_bounds(len(points)))
+    path = out.write("sweep.nc", lambda p: write_netcdf(p, ds, chunks))
     kinds = metric_columns(base)
     header = [*keys, "tdpc", *kinds]
 
@@ -204,6 +262,7 @@ def write_outputs(out: OutputDir, ds: xr.Dataset, keys: list[str], points: list[
                 writer.writerow(cells)
 
     out.write("sweep.csv", write_csv)
+    return ds if store is None else open_series(path, ds)
 
 
 def encode(value: Any) -> float:

@@ -117,6 +117,10 @@ CASES = [
      "--set: name: must not hold control characters"),
     (None, ["complementarity", "paper", "--set", 'name="a\\u0000b"'],
      "--set: name: must not hold control characters"),
+    # A sweep that would not fit in memory, refused before any run (or any list of points).
+    (None, ["sweep", "paper", "--grid", "controller.kv=1:2:3000", "--grid",
+            "controller.kp=1:2:3000", "--grid", "human.damping=1:2:3000"],
+     "--grid: the sweep of 27000000000 runs would need"),
 ]
 
 
