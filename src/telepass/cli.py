@@ -220,6 +220,9 @@ def design(
                    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
     fmt: FormatOption = None,
+    model: Annotated[str, typer.Option(
+        help="Two-port model: continuous (the paper's) or sampled (as the kernel runs it).")
+    ] = "continuous",
 ) -> None:
     """Frequency-domain design: two-port passivity, absolute stability, bounded environment."""
     from telepass.analysis.design import design_report
@@ -230,7 +233,7 @@ def design(
         sc = load_scenario(scenario, set_ or [])
         names = [f"design-{kind}.{ext}" for kind in ("bound", "re-zin", "eta") for ext in formats]
         target = OutputDir(out, "design").claim(names) if out is not None else None
-        report = design_report(sc, ke_max)
+        report = design_report(sc, ke_max, model)
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
     if target is not None:
@@ -240,8 +243,8 @@ def design(
         try:
             for ext in formats:
                 target.write(f"design-bound.{ext}", lambda p: plot_bound_map(sc, report, p))
-                target.write(f"design-re-zin.{ext}", lambda p: plot_re_zin(sc, ke, p))
-                target.write(f"design-eta.{ext}", lambda p: plot_eta(sc, p))
+                target.write(f"design-re-zin.{ext}", lambda p: plot_re_zin(sc, ke, p, model))
+                target.write(f"design-eta.{ext}", lambda p: plot_eta(sc, p, model))
             target.finish()
         except OSError as exc:
             raise _write_failed(out, exc) from None
@@ -257,7 +260,7 @@ def _print_design(name: str, r: dict, out: Path | None) -> None:
     as_max = "none" if ab["mu_lambda_max"] is None else f"{ab['mu_lambda_max']:.4f}"
     bep_max = "unbounded" if be["mu_lambda_max"] is None else f"{be['mu_lambda_max']:.4f}"
     lines = [
-        f"telepass design: {name}   (mu*lam = {r['mu_lambda']:.4g})",
+        f"telepass design: {name}   (mu*lam = {r['mu_lambda']:.4g}, {r['model']} model)",
         f"  two-port passive (Raisbeck):        {'yes' if r['two_port_passive'] else 'no'}",
         f"  absolutely stable (Llewellyn):      {'yes' if ab['stable'] else 'no'}"
         f"   largest mu*lam {as_max}",

@@ -21,6 +21,7 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
     form, 24 numeric searches otherwise).
     """
     plt = _pyplot()
+    model = report.get("model", "continuous")
     closed = has_closed_form(scenario)
     ke_max = report["bounded_environment"]["ke_max"]
     ks = np.geomspace(ke_max / 50, ke_max * 50, n or (400 if closed else 24))
@@ -37,7 +38,12 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
         ax.annotate(f"{edge:.4g} N/m", (edge, ml), textcoords="offset points", xytext=(4, 6),
                     fontsize=8, color="C3")
     ax.plot(ks, bounds, color="C0",
-            label="BEP bound on mu*lam, eq. (6)" + ("" if closed else " (numeric)"))
+            label="BEP bound on mu*lam, eq. (6)" + ("" if closed else " (numeric)")
+            + (" (continuous model)" if model != "continuous" else ""))
+    bep_max = report["bounded_environment"].get("mu_lambda_max")
+    if model != "continuous" and bep_max is not None:
+        ax.plot([ke_max], [bep_max], "o", color="C4",
+                label=f"{model} model: BEP bound at {ke_max:g} N/m = {bep_max:.4g}")
     as_max = report["absolute_stability"]["mu_lambda_max"]
     if as_max is not None:
         ax.axhline(as_max, color="C1", ls="--", label=f"absolute stability, eq. (5): {as_max:.4f}")
@@ -47,7 +53,8 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
     ax.set_xlim(ks[0], ks[-1])
     ax.set_xlabel("maximum environment stiffness $K_e^{max}$ [N/m]")
     ax.set_ylabel("largest passive mu*lam [-]")
-    _title(fig, f"{scenario.name}: mu*lam bound against environment stiffness (Fig. 1)")
+    _title(fig, f"{scenario.name} ({model} model): mu*lam bound against environment stiffness"
+           " (Fig. 1)")
     _legend(ax)
     ax.grid(alpha=0.3, which="both")
     return _save(fig, path)
@@ -68,20 +75,23 @@ def _frequency_plot(w, y, label: str, level: float, level_label: str | None, yla
     return _save(fig, path)
 
 
-def plot_re_zin(scenario: Scenario, ke_max: float, path: str | Path | None = None):
+def plot_re_zin(scenario: Scenario, ke_max: float, path: str | Path | None = None,
+                model: str = "continuous"):
     """Re Z_in(jw) with the slave on the stiffest wall K_e_max, and the zero line."""
-    chain = Chain.from_scenario(scenario)
+    chain = Chain.from_scenario(scenario, model)
     w = omega_grid(chain, ke_max, n=2000)
     z = input_impedance(hybrid(chain, w), environment_impedance(w, ke_max)).real
     return _frequency_plot(w, z, f"Re $Z_{{in}}$, $K_e$ = {ke_max:g} N/m", 0.0, None,
                            "Re $Z_{in}(j\\omega)$ [Ns/m]",
-                           f"{scenario.name}: input impedance seen by the human (BEP)", path)
+                           f"{scenario.name} ({model} model): input impedance seen by the human"
+                           " (BEP)", path)
 
 
-def plot_eta(scenario: Scenario, path: str | Path | None = None):
+def plot_eta(scenario: Scenario, path: str | Path | None = None, model: str = "continuous"):
     """Llewellyn's eta(w) with the absolute-stability threshold eta = 1."""
-    chain = Chain.from_scenario(scenario)
+    chain = Chain.from_scenario(scenario, model)
     w = omega_grid(chain, n=2000)
     return _frequency_plot(w, llewellyn_eta(hybrid(chain, w)), "$\\eta(\\omega)$", 1.0,
                            "$\\eta$ = 1", "Llewellyn's $\\eta$ [-]",
-                           f"{scenario.name}: absolute stability (Llewellyn)", path)
+                           f"{scenario.name} ({model} model): absolute stability (Llewellyn)",
+                           path)

@@ -33,8 +33,18 @@ def test_design_ke_max_500():
     assert r["bounded_environment"]["passive"] is True
 
 
+def test_design_sampled_model(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "telepass", "design", "--json", "--model",
+                           "sampled", "--out", str(tmp_path)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    r = json.loads(proc.stdout)
+    assert r["model"] == "sampled"
+    assert r["absolute_stability"]["stable"] is False
+    assert (tmp_path / "design-re-zin.png").exists()
+
+
 @pytest.mark.parametrize("args", [["--ke-max", "0"], ["--ke-max", "-3"],
-                                  ["--set", "controller.kv=x"]])
+                                  ["--set", "controller.kv=x"], ["--model", "discrete"]])
 def test_design_bad_input(args):
     proc = subprocess.run([sys.executable, "-m", "telepass", "design", *args],
                           capture_output=True, text=True)

@@ -35,13 +35,17 @@ class Verdict:
 
 
 def omega_grid(chain: Chain, k_max: float = 0.0, n: int = N_OMEGA) -> np.ndarray:
-    """Log grid spanning three decades either side of the chain's own rates (rad/s)."""
+    """Log grid spanning three decades either side of the chain's own rates (rad/s); for the
+    sampled model it ends at Nyquist, pi/T (the last point)."""
     g = np.abs(chain.G)
     k = g[1, 1] + g[0, 1] + k_max
     rates = [np.sqrt(k / chain.M_s), np.sqrt(g[1, 0] / chain.M_s) if g[1, 0] else 0.0,
              (chain.B_s + g[1, 3]) / chain.M_s, chain.B_m / chain.M_m, 1.0]
     rates = [r for r in rates if r > 0]
-    return np.logspace(np.log10(min(rates)) - 3, np.log10(max(rates)) + 3, n)
+    top = np.log10(max(rates)) + 3
+    if chain.T > 0:
+        top = min(top, np.log10(np.pi / chain.T))
+    return np.logspace(min(np.log10(min(rates)) - 3, top - 1), top, n)
 
 
 def _local_minima(values: np.ndarray, count: int) -> np.ndarray:

@@ -15,7 +15,7 @@ import scipy.optimize
 
 from telepass.analysis.bounds import bep_bound
 from telepass.analysis.criteria import Verdict, bep, llewellyn, raisbeck
-from telepass.analysis.twoport import Chain
+from telepass.analysis.twoport import MODELS, Chain
 from telepass.errors import ScenarioError
 from telepass.scenario import Scenario
 
@@ -23,11 +23,13 @@ RTOL = 1e-9
 HUGE_STIFFNESS = 1e12  # N/m: a design passing here is taken as guaranteed for every stiffness
 
 
-def chain_with_mu_lambda(scenario: Scenario, mu_lambda: float) -> Chain:
+def chain_with_mu_lambda(scenario: Scenario, mu_lambda: float,
+                         model: str = "continuous") -> Chain:
     """The scenario's chain with lam set so that mu*lam = mu_lambda (mu kept)."""
     c = scenario.controller
     controller = c.model_copy(update={"force_scale": mu_lambda / c.position_scale})
-    return Chain.of(scenario.master, scenario.slave, controller)
+    return Chain.of(scenario.master, scenario.slave, controller, model, scenario.sample_rate,
+                    scenario.sensors.velocity)
 
 
 def _signed(verdict: Verdict) -> float:
@@ -66,42 +68,48 @@ def _root(f, lo: float, hi: float, to_x) -> float:
     return float(to_x(y))
 
 
-def absolute_stability_limit(scenario: Scenario) -> float | None:
+def absolute_stability_limit(scenario: Scenario, model: str = "continuous") -> float | None:
     """Largest mu*lam for Llewellyn's absolute stability (numeric; eq. 5 for P-F)."""
-    return largest_passing(lambda x: _signed(llewellyn(chain_with_mu_lambda(scenario, x))), 0.1)
+    return largest_passing(
+        lambda x: _signed(llewellyn(chain_with_mu_lambda(scenario, x, model))), 0.1)
 
 
-def bep_limit(scenario: Scenario, ke_max: float) -> float | None:
+def bep_limit(scenario: Scenario, ke_max: float, model: str = "continuous") -> float | None:
     """Largest mu*lam for BEP with springs 0 <= K_e <= ke_max (numeric; eq. 6 for P-F)."""
     return largest_passing(
-        lambda x: _signed(bep(chain_with_mu_lambda(scenario, x), ke_max)), 0.1)
+        lambda x: _signed(bep(chain_with_mu_lambda(scenario, x, model), ke_max)), 0.1)
 
 
-def bep_guaranteed_ke_max(scenario: Scenario) -> float | None:
+def bep_guaranteed_ke_max(scenario: Scenario, model: str = "continuous") -> float | None:
     """Largest K_e_max for which the scenario's mu*lam is BEP-guaranteed; None: every one."""
-    chain = Chain.from_scenario(scenario)
+    chain = Chain.from_scenario(scenario, model)
     return largest_passing(lambda k: _signed(bep(chain, k)), 100.0, log=True,
                            limit=HUGE_STIFFNESS)
 
 
-def design_report(scenario: Scenario, ke_max: float | None = None) -> dict[str, Any]:
-    """The `telepass design --json` answer (see the README)."""
+def design_report(scenario: Scenario, ke_max: float | None = None,
+                  model: str = "continuous") -> dict[str, Any]:
+    """The `telepass design --json` answer (see the README), for the `continuous` (the
+    paper's) or the `sampled` (the kernel's) two-port model."""
     if ke_max is None:
         ke_max = max(seg.stiffness for seg in scenario.environment.segments)
     if not (ke_max > 0 and math.isfinite(ke_max)):
         raise ScenarioError("--ke-max", None, f"must be a finite stiffness > 0 (got {ke_max})")
+    if model not in MODELS:
+        raise ScenarioError("--model", None, f"must be one of {', '.join(MODELS)} (got {model!r})")
     c = scenario.controller
     mu_lambda = c.position_scale * c.force_scale
-    chain = Chain.from_scenario(scenario)
-    as_max = absolute_stability_limit(scenario)
-    bep_max = bep_limit(scenario, ke_max)
+    chain = Chain.from_scenario(scenario, model)
+    as_max = absolute_stability_limit(scenario, model)
+    bep_max = bep_limit(scenario, ke_max, model)
     return {
+        "model": model,
         "mu_lambda": mu_lambda,
         "two_port_passive": raisbeck(chain).holds,
         "absolute_stability": {"mu_lambda_max": as_max, "stable": llewellyn(chain).holds},
         "bounded_environment": {"ke_max": ke_max, "mu_lambda_max": bep_max,
                                 "passive": bep(chain, ke_max).holds,
-                                "guaranteed_ke_max": bep_guaranteed_ke_max(scenario)},
+                                "guaranteed_ke_max": bep_guaranteed_ke_max(scenario, model)},
     }
 
 

@@ -1,5 +1,12 @@
-"""Continuous-time two-port of the chain master + controller + slave, from the same gain matrix
-that drives the simulation (`telepass.controllers.gain_matrix`, with v = s q).
+"""Two-port of the chain master + controller + slave, from the same gain matrix that drives the
+simulation (`telepass.controllers.gain_matrix`), in one of two models:
+
+- ``continuous`` (the paper's): every controller term in continuous time, v = s q;
+- ``sampled`` (what the kernel runs): the devices stay continuous, each measurement the
+  controller uses goes through its sampled-data transfer, position q = v/s, backward-difference
+  velocity D(z) q with D(z) = (1 - z^-1)/T, z = e^{sT}, force sensors 1, and every commanded
+  (held) force through the zero-order hold's phase e^{-sT/2} (forces computed at t_k from the
+  measurements at t_k, held over [t_k, t_{k+1})). Valid up to Nyquist, w <= pi/T.
 
 Power convention of eq. (4): F_h v_m + F_e v_s is power into the system. The hybrid matrix maps
 (v_m, F_e) to (F_h, v_s), so that the chain is passive iff h(jw) + h(jw)^H >= 0 (and no poles in
@@ -16,6 +23,8 @@ import scipy.linalg
 from telepass.controllers import gain_matrix
 from telepass.scenario import Controller, Device, Scenario
 
+MODELS = ("continuous", "sampled")
+
 
 @dataclass(frozen=True)
 class Chain:
@@ -26,20 +35,54 @@ class Chain:
     M_s: float
     B_s: float
     G: np.ndarray  # 2x6, rows (F_m, F_s), columns (q_m, q_s, v_m, v_s, F_h, F_e)
+    T: float = 0.0  # sample period of the `sampled` model; 0: the continuous model
+    backward_difference: bool = True  # sampled velocities: backward differences (or measured)
+
+    @property
+    def model(self) -> str:
+        return "sampled" if self.T > 0 else "continuous"
 
     @classmethod
-    def of(cls, master: Device, slave: Device, controller: Controller) -> Chain:
+    def of(cls, master: Device, slave: Device, controller: Controller, model: str = "continuous",
+           sample_rate: float = 1000.0, velocity: str = "backward-difference") -> Chain:
+        if model not in MODELS:
+            raise ValueError(f"unknown model {model!r} (one of {', '.join(MODELS)})")
+        T = 1.0 / sample_rate if model == "sampled" else 0.0
         return cls(master.mass, master.damping, slave.mass, slave.damping,
-                   gain_matrix(controller))
+                   gain_matrix(controller), T, velocity == "backward-difference")
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario) -> Chain:
-        return cls.of(scenario.master, scenario.slave, scenario.controller)
+    def from_scenario(cls, scenario: Scenario, model: str = "continuous") -> Chain:
+        return cls.of(scenario.master, scenario.slave, scenario.controller, model,
+                      scenario.sample_rate, scenario.sensors.velocity)
+
+
+def measurement_transfer(chain: Chain, s: np.ndarray) -> np.ndarray:
+    """The controller's gains as transfers on the port variables, shape (n, 2, 6): entry
+    (r, c) is G[r, c] times what measurement c is per unit of its port variable (q_m, q_s, v_m,
+    v_s per unit v_m or v_s; F_h, F_e per unit force), times the hold on command r.
+
+    continuous: 1/s for positions, 1 for velocities and forces. sampled: positions 1/s,
+    velocities D(e^{sT})/s (backward difference) or 1 (measured), forces 1, all times the
+    zero-order hold's phase e^{-sT/2}. A delay of a crossing term (a channel) would multiply
+    entries (0, 1), (0, 3), (0, 5), (1, 0), (1, 2), (1, 4) here.
+    """
+    s = np.asarray(s, dtype=complex)
+    pos = 1.0 / s
+    if chain.T > 0:
+        z_inv = np.exp(-s * chain.T)
+        vel = (1.0 - z_inv) / (s * chain.T) if chain.backward_difference else np.ones_like(s)
+        hold = np.exp(-0.5 * s * chain.T)
+    else:
+        vel, hold = np.ones_like(s), np.ones_like(s)
+    one = np.ones_like(s)
+    per_column = np.stack([pos, pos, vel, vel, one, one], axis=-1)  # (n, 6)
+    return chain.G[None, :, :] * (hold[:, None, None] * per_column[:, None, :])
 
 
 def _system(chain: Chain, s: np.ndarray):
     """A(s) u = B(s) x with u = (F_h, v_s, F_m, F_s), x = (v_m, F_e); eq. (1) and G y."""
-    g0, g1 = chain.G
+    Gt = measurement_transfer(chain, s)
     n = s.shape[0]
     A = np.zeros((n, 4, 4), dtype=complex)
     B = np.zeros((n, 4, 2), dtype=complex)
@@ -49,12 +92,13 @@ def _system(chain: Chain, s: np.ndarray):
     A[:, 1, 1] = chain.M_s * s + chain.B_s  # (M_s s + B_s) v_s - F_s = F_e
     A[:, 1, 3] = -1.0
     B[:, 1, 1] = 1.0
-    for row, g, col in ((2, g0, 2), (3, g1, 3)):  # F - G y = 0, with q = v / s
-        A[:, row, col] = 1.0
-        A[:, row, 0] = -g[4]
-        A[:, row, 1] = -(g[1] / s + g[3])
-        B[:, row, 0] = g[0] / s + g[2]
-        B[:, row, 1] = g[5]
+    for row, r in ((2, 0), (3, 1)):  # F - G y = 0, y through the measurement transfers
+        g = Gt[:, r, :]
+        A[:, row, row] = 1.0
+        A[:, row, 0] = -g[:, 4]
+        A[:, row, 1] = -(g[:, 1] + g[:, 3])
+        B[:, row, 0] = g[:, 0] + g[:, 2]
+        B[:, row, 1] = g[:, 5]
     return A, B
 
 
@@ -120,8 +164,13 @@ def terminated_poles(chain: Chain, K_e: float = 0.0, B_e: float = 0.0) -> np.nda
 
     The system A(s) u = B(s) v_m with F_e = -(K_e/s + B_e) v_s, times s, is the quadratic
     pencil A0 + A1 s + A2 s^2; its finite eigenvalues (linearised, scipy) are the poles.
-    K_e = B_e = 0 gives the poles of the open two-port h.
+    K_e = B_e = 0 gives the poles of the open two-port h. For the sampled model: the exact
+    discrete poles (`telepass.analysis.sampled_poles`) as s = ln(z) / T.
     """
+    if chain.T > 0:
+        from telepass.analysis.sampled_poles import open_poles
+
+        return open_poles(chain, K_e, B_e)
     g0, g1 = chain.G
     A0, A1, A2 = (np.zeros((4, 4)) for _ in range(3))
     A1[0, 0] = A1[0, 2] = 1.0
