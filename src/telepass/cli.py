@@ -269,6 +269,11 @@ def _print_design(name: str, r: dict, out: Path | None) -> None:
         "  this mu*lam is guaranteed for walls up to "
         + ("every stiffness" if guaranteed is None else f"{guaranteed:.4g} N/m"),
     ]
+    for port in r.get("sampled_passivity", []):
+        lines.append(f"  sampled {port['port']} loop (Colgate): needs "
+                     f"{port['required_damping']:.4g} Ns/m, has {port['physical_damping']:.4g}: "
+                     + ("passive" if port["passive"] else
+                        f"not passive near {port['worst_frequency']:.4g} Hz"))
     if out is not None:
         lines.append(f"figures written to {out}/")
     _console().print("\n".join(lines), highlight=False, markup=False)

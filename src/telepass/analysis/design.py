@@ -15,6 +15,7 @@ import scipy.optimize
 
 from telepass.analysis.bounds import bep_bound
 from telepass.analysis.criteria import Verdict, bep, llewellyn, raisbeck
+from telepass.analysis.sampled_passivity import sampled_passivity
 from telepass.analysis.twoport import MODELS, Chain
 from telepass.errors import ScenarioError
 from telepass.scenario import Scenario
@@ -110,6 +111,7 @@ def design_report(scenario: Scenario, ke_max: float | None = None,
         "bounded_environment": {"ke_max": ke_max, "mu_lambda_max": bep_max,
                                 "passive": bep(chain, ke_max).holds,
                                 "guaranteed_ke_max": bep_guaranteed_ke_max(scenario, model)},
+        "sampled_passivity": sampled_passivity(chain, scenario.sample_rate),
     }
 
 
