@@ -83,3 +83,7 @@ def test_reproduce_writes_figures_and_a_summary(tmp_path):
             if line.startswith("| fig") and not line.startswith("| figure")}
     share = {preset: float(row[3].split(" / ")[0].rstrip("%")) for preset, row in rows.items()}
     assert share["standard"] > 50 and share["extended"] < 10 and share["none"] == 0
+    # Section VII's third cause, in numbers: the paper's light grasp (b_h = 4 Ns/m) is below
+    # the operator damping the slave port needs (5.3 Ns/m, tests/unit/analysis)
+    operator = summary.split("## Bounded Operator (Section VII)")[1]
+    assert "not passive" in operator and "5.34 Ns/m" in operator and "Fig. 6" in operator

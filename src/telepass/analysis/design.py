@@ -89,9 +89,12 @@ def bep_guaranteed_ke_max(scenario: Scenario, model: str = "continuous") -> floa
 
 
 def design_report(scenario: Scenario, ke_max: float | None = None,
-                  model: str = "continuous") -> dict[str, Any]:
+                  model: str = "continuous", human_mass: float = 0.0) -> dict[str, Any]:
     """The `telepass design --json` answer (see the README), for the `continuous` (the
-    paper's) or the `sampled` (the kernel's) two-port model."""
+    paper's) or the `sampled` (the kernel's) two-port model; `human_mass` (kg) adds to the
+    scenario's human (a spring-damper) for the Bounded Operator."""
+    from telepass.analysis.operator import operator_report
+
     if ke_max is None:
         ke_max = max(seg.stiffness for seg in scenario.environment.segments)
     if not (ke_max > 0 and math.isfinite(ke_max)):
@@ -112,6 +115,8 @@ def design_report(scenario: Scenario, ke_max: float | None = None,
                                 "passive": bep(chain, ke_max).holds,
                                 "guaranteed_ke_max": bep_guaranteed_ke_max(scenario, model)},
         "sampled_passivity": sampled_passivity(chain, scenario.sample_rate),
+        "bounded_operator": operator_report(chain, scenario.human.damping,
+                                            scenario.human.stiffness, human_mass),
     }
 
 
