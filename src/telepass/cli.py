@@ -269,6 +269,15 @@ def _print_design(name: str, r: dict, out: Path | None) -> None:
         "  this mu*lam is guaranteed for walls up to "
         + ("every stiffness" if guaranteed is None else f"{guaranteed:.4g} N/m"),
     ]
+    if "bounded_operator" in r:
+        bo, bi = r["bounded_operator"], r["bounded_impedance_stability"]
+        need = bo["min_operator_damping"]
+        lines.append(f"  Bounded Operator, human b_h = {bo['human_damping']:g} Ns/m: "
+                     f"{'passive' if bo['passive'] else 'not passive'}   needs b_h >= "
+                     + ("(none passes)" if need is None else f"{need:.4g} Ns/m"))
+        bi_max = "none" if bi["mu_lambda_max"] is None else f"{bi['mu_lambda_max']:.4f}"
+        lines.append(f"  bounded-impedance AS (b_h >= {bi['human_damping']:g}): "
+                     f"{'yes' if bi['stable'] else 'no'}   largest mu*lam {bi_max}")
     for port in r.get("sampled_passivity", []):
         lines.append(f"  sampled {port['port']} loop (Colgate): needs "
                      f"{port['required_damping']:.4g} Ns/m, has {port['physical_damping']:.4g}: "

@@ -93,6 +93,7 @@ def design_report(scenario: Scenario, ke_max: float | None = None,
     """The `telepass design --json` answer (see the README), for the `continuous` (the
     paper's) or the `sampled` (the kernel's) two-port model; `human_mass` (kg) adds to the
     scenario's human (a spring-damper) for the Bounded Operator."""
+    from telepass.analysis.bounded_impedance import bounded_impedance_report
     from telepass.analysis.operator import operator_report
 
     if ke_max is None:
@@ -117,6 +118,7 @@ def design_report(scenario: Scenario, ke_max: float | None = None,
         "sampled_passivity": sampled_passivity(chain, scenario.sample_rate),
         "bounded_operator": operator_report(chain, scenario.human.damping,
                                             scenario.human.stiffness, human_mass),
+        "bounded_impedance_stability": bounded_impedance_report(scenario, model),
     }
 
 
