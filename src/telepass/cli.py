@@ -231,13 +231,14 @@ def design(
     try:
         formats = _formats(fmt)
         sc = load_scenario(scenario, set_ or [])
-        names = [f"design-{kind}.{ext}" for kind in ("bound", "re-zin", "eta") for ext in formats]
+        names = [f"design-{kind}.{ext}" for kind in ("bound", "re-zin", "eta", "transparency")
+                 for ext in formats]
         target = OutputDir(out, "design").claim(names) if out is not None else None
         report = design_report(sc, ke_max, model)
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
     if target is not None:
-        from telepass.design_plots import plot_bound_map, plot_eta, plot_re_zin
+        from telepass.design_plots import plot_bound_map, plot_eta, plot_re_zin, plot_transparency
 
         ke = report["bounded_environment"]["ke_max"]
         try:
@@ -245,6 +246,8 @@ def design(
                 target.write(f"design-bound.{ext}", lambda p: plot_bound_map(sc, report, p))
                 target.write(f"design-re-zin.{ext}", lambda p: plot_re_zin(sc, ke, p, model))
                 target.write(f"design-eta.{ext}", lambda p: plot_eta(sc, p, model))
+                target.write(f"design-transparency.{ext}",
+                             lambda p: plot_transparency(sc, ke, p, model))
             target.finish()
         except OSError as exc:
             raise _write_failed(out, exc) from None
@@ -278,6 +281,11 @@ def _print_design(name: str, r: dict, out: Path | None) -> None:
         bi_max = "none" if bi["mu_lambda_max"] is None else f"{bi['mu_lambda_max']:.4f}"
         lines.append(f"  bounded-impedance AS (b_h >= {bi['human_damping']:g}): "
                      f"{'yes' if bi['stable'] else 'no'}   largest mu*lam {bi_max}")
+    if "transparency" in r:
+        t = r["transparency"]
+        lines.append(f"  transparency on {t['stiffness']:g} N/m: Z-width {t['z_width']:.3f} "
+                     f"decades, |Z_t/Z_e| {t['ratio_low']:.3g} at 0.1 Hz (ideal "
+                     f"{t['ideal_ratio']:.3g})")
     for port in r.get("sampled_passivity", []):
         lines.append(f"  sampled {port['port']} loop (Colgate): needs "
                      f"{port['required_damping']:.4g} Ns/m, has {port['physical_damping']:.4g}: "

@@ -95,3 +95,32 @@ def plot_eta(scenario: Scenario, path: str | Path | None = None, model: str = "c
                            "$\\eta$ = 1", "Llewellyn's $\\eta$ [-]",
                            f"{scenario.name} ({model} model): absolute stability (Llewellyn)",
                            path)
+
+
+def plot_transparency(scenario: Scenario, ke: float, path: str | Path | None = None,
+                      model: str = "continuous"):
+    """Bode plot of Z_t / Z_e on the wall K_e for both models, with the ideal lam mu."""
+    from telepass.analysis.transparency import band, impedance_ratio
+
+    plt = _pyplot()
+    w = band(scenario, 2000)
+    f = w / (2 * np.pi)
+    fig, (mag, phase) = plt.subplots(2, 1, figsize=(9, 6), sharex=True, constrained_layout=True)
+    for name in ("continuous", "sampled"):
+        r = impedance_ratio(Chain.from_scenario(scenario, name), w, ke)
+        style = {"lw": 2.0 if name == model else 1.0, "ls": "-" if name == model else "--"}
+        mag.loglog(f, np.abs(r), label=f"{name} model", **style)
+        phase.semilogx(f, np.degrees(np.unwrap(np.angle(r))), **style)
+    c = scenario.controller
+    mag.axhline(c.position_scale * c.force_scale, color="k", lw=0.8, ls=":",
+                label="ideal, eq. (13): lam mu")
+    phase.axhline(0.0, color="k", lw=0.8, ls=":")
+    mag.set_ylabel("$|Z_t / Z_e|$ [-]")
+    phase.set_ylabel("phase [deg]")
+    phase.set_xlabel("frequency [Hz]")
+    for ax in (mag, phase):
+        ax.grid(alpha=0.3, which="both")
+    _legend(mag)
+    _title(fig, f"{scenario.name} ({model} model): transmitted impedance against the wall's, "
+           f"$K_e$ = {ke:g} N/m")
+    return _save(fig, path)

@@ -21,7 +21,8 @@ def test_design_json_reproduces_the_paper(tmp_path):
     assert be["mu_lambda_max"] == pytest.approx(0.17, abs=0.005)
     assert be["passive"] is False
     assert be["guaranteed_ke_max"] == pytest.approx(506, abs=1)  # "about 506 N/m"
-    for name in ("design-bound.png", "design-re-zin.png", "design-eta.png"):
+    for name in ("design-bound.png", "design-re-zin.png", "design-eta.png",
+                 "design-transparency.png"):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
 
 

@@ -92,7 +92,7 @@ def test_a_rerun_removes_its_stale_outputs_and_keeps_other_commands_and_foreign_
     assert record["format"] == "telepass-outputs/2"
     assert record["commands"]["run"] == ["figure-none.png", "metrics.json", "timeseries-none.csv"]
     assert record["commands"]["design"] == ["design-bound.png", "design-eta.png",
-                                            "design-re-zin.png"]
+                                            "design-re-zin.png", "design-transparency.png"]
 
 
 def test_a_name_belongs_to_the_command_that_wrote_it_last(tmp_path):

@@ -95,6 +95,7 @@ def design_report(scenario: Scenario, ke_max: float | None = None,
     scenario's human (a spring-damper) for the Bounded Operator."""
     from telepass.analysis.bounded_impedance import bounded_impedance_report
     from telepass.analysis.operator import operator_report
+    from telepass.analysis.transparency import transparency_report
 
     if ke_max is None:
         ke_max = max(seg.stiffness for seg in scenario.environment.segments)
@@ -119,6 +120,7 @@ def design_report(scenario: Scenario, ke_max: float | None = None,
         "bounded_operator": operator_report(chain, scenario.human.damping,
                                             scenario.human.stiffness, human_mass),
         "bounded_impedance_stability": bounded_impedance_report(scenario, model),
+        "transparency": transparency_report(scenario, ke_max, model),
     }
 
 
