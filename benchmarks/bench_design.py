@@ -1,5 +1,6 @@
-"""Median compute time of one `telepass design` answer (all three criteria, with bisections)
-on the paper scenario, after a warm-up. Run: .venv/bin/python benchmarks/bench_design.py
+"""Median compute time of one `telepass design --json` answer (every criterion, with their
+bisections) on the paper scenario, per model, after a warm-up.
+Run: .venv/bin/python benchmarks/bench_design.py
 """
 
 from __future__ import annotations
@@ -17,15 +18,16 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=10)
     args = parser.parse_args()
     sc = telepass.load_scenario("paper")
-    design_report(sc)  # warm-up
-    times = []
-    for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        design_report(sc)
-        times.append(time.perf_counter() - t0)
-    print(f"telepass design (paper, K_e_max = 2000 N/m): median {statistics.median(times):.3f} s "
-          f"of {args.repeat} (min {min(times):.3f} s, max {max(times):.3f} s)")
-
+    for model in ("continuous", "sampled"):
+        design_report(sc, model=model)  # warm-up
+        times = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            design_report(sc, model=model)
+            times.append(time.perf_counter() - t0)
+        print(f"telepass design (paper, K_e_max = 2000 N/m, {model}): median "
+              f"{statistics.median(times):.3f} s of {args.repeat} (min {min(times):.3f} s, "
+              f"max {max(times):.3f} s)")
 
 if __name__ == "__main__":
     main()

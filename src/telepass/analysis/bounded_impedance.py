@@ -25,7 +25,7 @@ from telepass.analysis.criteria import (
     refined_minimum,
     rhp_poles,
 )
-from telepass.analysis.design import _signed, chain_with_mu_lambda, largest_passing
+from telepass.analysis.design import chain_with_mu_lambda, largest_passing, search_margin
 from telepass.analysis.twoport import Chain, hybrid
 from telepass.scenario import Scenario
 
@@ -56,16 +56,16 @@ def bounded_impedance_llewellyn(chain: Chain, human_damping: float = 0.0,
         return _llewellyn_margin(h, 1.0 + (w0 / w) ** 2)
 
     margin, x = refined_minimum(fun, np.log10(grid), refine)
-    stable = rhp_poles(chain, 0.0, environment_damping).size == 0
-    return Verdict(margin >= 0.0 and stable, margin, 10.0**x)
+    return Verdict(margin >= 0.0 and rhp_poles(chain, 0.0, environment_damping).size == 0,
+                   margin, 10.0**x)
 
 
 def bounded_impedance_limit(scenario: Scenario, human_damping: float,
                             environment_damping: float = 0.0,
                             model: str = "continuous") -> float | None:
     """Largest mu*lam that is bounded-impedance absolutely stable (lam varied, mu kept)."""
-    return largest_passing(lambda x: _signed(bounded_impedance_llewellyn(
-        chain_with_mu_lambda(scenario, x, model), human_damping, environment_damping)), 0.1)
+    return largest_passing(lambda x: search_margin(lambda r: bounded_impedance_llewellyn(
+        chain_with_mu_lambda(scenario, x, model), human_damping, environment_damping, r)), 0.1)
 
 
 def bounded_impedance_report(scenario: Scenario, model: str = "continuous",

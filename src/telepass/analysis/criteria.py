@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
 
 from telepass.analysis.twoport import (
     Chain,
@@ -24,6 +23,7 @@ N_OMEGA = 400  # grid points over the frequency band
 N_STIFFNESS = 48  # grid points over the environment class
 POLE_TOL = 1e-9  # a pole with Re s > POLE_TOL * |s| (+ POLE_TOL) is in the right half-plane
 N_REFINE = 4  # local grid minima refined
+ZOOM_POINTS, ZOOM_ROUNDS = 33, 7  # refinement: 16x narrower per round, 2.7e8 in all
 
 
 @dataclass(frozen=True)
@@ -56,20 +56,37 @@ def _local_minima(values: np.ndarray, count: int) -> np.ndarray:
     return idx[np.argsort(values[idx])][:count]
 
 
+def zoom_minima(fun, a: np.ndarray, b: np.ndarray, rounds: int = ZOOM_ROUNDS,
+                n: int = ZOOM_POINTS):
+    """Minimum of `fun` on each bracket [a_i, b_i] at once: `n` points per bracket, then the
+    bracket shrinks to the best point's neighbours (by (n - 1) / 2 per round). `fun` maps an
+    array of shape (brackets, n) to values of that shape; one call per round for all
+    brackets. Returns (values, arguments), one per bracket."""
+    t = np.linspace(0.0, 1.0, n)
+    rows = np.arange(len(a))
+    for _ in range(rounds):
+        X = a[:, None] + (b - a)[:, None] * t[None, :]
+        F = fun(X)
+        j = np.argmin(F, axis=1)
+        best, arg = F[rows, j], X[rows, j]
+        a, b = X[rows, np.maximum(j - 1, 0)], X[rows, np.minimum(j + 1, n - 1)]
+    return best, arg
+
+
 def refined_minimum(fun, x: np.ndarray, refine: bool = True) -> tuple[float, float]:
-    """(min, argmin) of a vectorised `fun` over [x[0], x[-1]]: grid, then bounded refinement."""
+    """(min, argmin) of a vectorised `fun` over [x[0], x[-1]]: grid, then a zooming
+    refinement between the neighbours of each of the lowest local grid minima."""
     values = fun(x)
     best_i = int(np.argmin(values))
     best = (float(values[best_i]), float(x[best_i]))
     if not refine:
         return best
-    for i in _local_minima(values, N_REFINE):
-        lo, hi = x[max(i - 1, 0)], x[min(i + 1, len(x) - 1)]
-        res = scipy.optimize.minimize_scalar(lambda v: float(fun(np.array([v]))[0]),
-                                             bounds=(lo, hi), method="bounded",
-                                             options={"xatol": 1e-10 * max(1.0, abs(lo))})
-        if res.fun < best[0]:
-            best = (float(res.fun), float(res.x))
+    idx = _local_minima(values, N_REFINE)
+    lo, hi = x[np.maximum(idx - 1, 0)], x[np.minimum(idx + 1, len(x) - 1)]
+    vals, args = zoom_minima(lambda X: fun(X.ravel()).reshape(X.shape), lo, hi)
+    i = int(np.argmin(vals))
+    if vals[i] < best[0]:
+        best = (float(vals[i]), float(args[i]))
     return best
 
 
@@ -127,39 +144,46 @@ def llewellyn(chain: Chain, refine: bool = True) -> Verdict:
     return Verdict(margin >= 0.0 and rhp_poles(chain).size == 0, margin, 10.0**x)
 
 
-def _row_minima(chain, log_k, log_w, grid, B_e, iterations: int = 45):
-    """Per stiffness row, the frequency minimum refined by a vectorised golden-section search
-    between the neighbours of the row's grid minimum (a narrow resonance between grid points
-    still pulls the nearest grid point down, so its basin is bracketed)."""
+def _row_minima(chain, log_k, log_w, grid, B_e):
+    """Per stiffness row, the frequency minimum refined by zooming between the neighbours of
+    the row's grid minimum (a narrow resonance between grid points still pulls the nearest
+    grid point down, so its basin is bracketed)."""
     j = np.argmin(grid, axis=1)
     a = log_w[np.maximum(j - 1, 0)]
     b = log_w[np.minimum(j + 1, len(log_w) - 1)]
-    k = 10.0 ** log_k
+    k = 10.0 ** log_k[:, None]
 
-    def f(x):
-        w = 10.0 ** x
+    def f(X):
+        w = 10.0 ** X
         return input_impedance(hybrid(chain, w), environment_impedance(w, k, B_e)).real
 
-    r = (np.sqrt(5.0) - 1.0) / 2.0
-    c, d = b - r * (b - a), a + r * (b - a)
-    fc, fd = f(c), f(d)
-    for _ in range(iterations):  # one new evaluation per row and iteration
-        left = fc < fd
-        b = np.where(left, d, b)
-        a = np.where(left, a, c)
-        new = np.where(left, b - r * (b - a), a + r * (b - a))
-        f_new = f(new)
-        c, d = np.where(left, new, d), np.where(left, c, new)
-        fc, fd = np.where(left, f_new, fd), np.where(left, fc, f_new)
-    x = np.where(fc < fd, c, d)
-    values = np.minimum(np.minimum(fc, fd), grid.min(axis=1))
-    x = np.where(grid.min(axis=1) <= np.minimum(fc, fd), log_w[j], x)
+    best, x = zoom_minima(f, a, b)
+    values = np.minimum(best, grid.min(axis=1))
+    x = np.where(grid.min(axis=1) <= best, log_w[j], x)
     return values, x
+
+
+def _zoom_2d(fun, box_k, box_w, n: int = 17, rounds: int = 9):
+    """Minimum of fun(log K_e, log w) in each box at once: an n x n grid per box, shrunk to
+    the best point's neighbours each round (8x narrower per round for n = 17)."""
+    (ka, kb), (wa, wb) = box_k, box_w
+    t = np.linspace(0.0, 1.0, n)
+    rows = np.arange(len(ka))
+    for _ in range(rounds):
+        K = ka[:, None, None] + (kb - ka)[:, None, None] * t[:, None]
+        W = wa[:, None, None] + (wb - wa)[:, None, None] * t[None, :]
+        F = fun(K, W).reshape(len(ka), -1)
+        flat = np.argmin(F, axis=1)
+        ik, iw = np.unravel_index(flat, (n, n))
+        best, bk, bw = F[rows, flat], K[rows, ik, 0], W[rows, 0, iw]
+        ka, kb = K[rows, np.maximum(ik - 1, 0), 0], K[rows, np.minimum(ik + 1, n - 1), 0]
+        wa, wb = W[rows, 0, np.maximum(iw - 1, 0)], W[rows, 0, np.minimum(iw + 1, n - 1)]
+    return best, bk, bw
 
 
 def _polish(re_zin, best, k_bounds, log_w_grid, rounds: int = 2):
     """Alternate a robust frequency minimum (grid + refinement, at fixed K_e) with a bounded
-    1-D minimisation in log K_e (at fixed w) from the best point. A lightly damped resonance
+    1-D zooming minimisation in log K_e (at fixed w) from the best point. A lightly damped resonance
     is a narrow diagonal valley in (K_e, w) that a 2-D simplex alone can miss."""
     value, w, k, B_e = best
     lk, lw = np.log10(k), np.log10(w)
@@ -167,12 +191,11 @@ def _polish(re_zin, best, k_bounds, log_w_grid, rounds: int = 2):
         vw, xw = refined_minimum(lambda x, lk=lk: re_zin(lk, x), log_w_grid)
         if vw < value:
             value, lw = vw, xw
-        rk = scipy.optimize.minimize_scalar(
-            lambda x, lw=lw: float(re_zin(x, np.array([lw]))[0]), method="bounded",
-            bounds=(max(lk - 1, k_bounds[0]), min(lk + 1, k_bounds[1])),
-            options={"xatol": 1e-9})
-        if rk.fun < value:
-            value, lk = float(rk.fun), float(rk.x)
+        vk, xk = zoom_minima(lambda X, lw=lw: re_zin(X, lw),
+                             np.array([max(lk - 1, k_bounds[0])]),
+                             np.array([min(lk + 1, k_bounds[1])]))
+        if vk[0] < value:
+            value, lk = float(vk[0]), float(xk[0])
     return (value, float(10.0**lw), float(10.0**lk), B_e)
 
 
@@ -182,8 +205,8 @@ def bep(chain: Chain, ke_max: float, be_range: tuple[float, float] = (0.0, 0.0),
     (and B_e in `be_range`): no RHP poles and Re Z_in(jw) >= 0 for all w.
 
     Margin: min Re Z_in over the class and frequency (Ns/m); the search is a grid over
-    (log K_e, log w) and B_e at its bounds, refined with a bounded simplex from the lowest
-    local grid minima. K_e = 0 (free space) is included.
+    (log K_e, log w) and B_e at its bounds, refined by zooming grids around the lowest grid
+    points and a polish along each axis. K_e = 0 (free space) is included.
     """
     omegas = omega_grid(chain, ke_max)
     log_w = np.log10(omegas)
@@ -208,23 +231,20 @@ def bep(chain: Chain, ke_max: float, be_range: tuple[float, float] = (0.0, 0.0),
                 best = (float(row_val[i]), float(10.0 ** row_lw[i]), float(10.0 ** log_k[i]),
                         B_e)
         order = np.argsort(grid, axis=None)[: N_REFINE if refine else 1]
-        for flat in order:
-            i, j = np.unravel_index(flat, grid.shape)
-            cand = (float(grid[i, j]), float(omegas[j]), float(10.0 ** log_k[i]), B_e)
-            if refine:
-                box = [(log_k[max(i - 1, 0)], log_k[min(i + 1, len(log_k) - 1)]),
-                       (log_w[max(j - 1, 0)], log_w[min(j + 1, len(log_w) - 1)])]
-                res = scipy.optimize.minimize(
-                    lambda x, f=re_zin: float(f(x[0], np.array([x[1]]))[0]),
-                    x0=[log_k[i], log_w[j]], method="Nelder-Mead", bounds=box,
-                    options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 400})
-                if res.fun < cand[0]:
-                    cand = (float(res.fun), float(10.0 ** res.x[1]), float(10.0 ** res.x[0]),
-                            B_e)
-            if cand[0] < best[0]:
-                best = cand
+        i, j = np.unravel_index(order, grid.shape)
+        m = int(np.argmin(grid[i, j]))
+        cand = (float(grid[i[m], j[m]]), float(omegas[j[m]]), float(10.0 ** log_k[i[m]]), B_e)
+        if refine:
+            box_k = log_k[np.maximum(i - 1, 0)], log_k[np.minimum(i + 1, len(log_k) - 1)]
+            box_w = log_w[np.maximum(j - 1, 0)], log_w[np.minimum(j + 1, len(log_w) - 1)]
+            vals, lks, lws = _zoom_2d(re_zin, box_k, box_w)
+            m = int(np.argmin(vals))
+            if vals[m] < cand[0]:
+                cand = (float(vals[m]), float(10.0 ** lws[m]), float(10.0 ** lks[m]), B_e)
+        if cand[0] < best[0]:
+            best = cand
         if refine and best[3] == B_e and best[2] > 0:
             best = _polish(re_zin, best, log_k[[0, -1]], log_w)
-    stable = all(rhp_poles(chain, k, b).size == 0
-                 for k in (0.0, best[2], ke_max) for b in sorted(set(be_range)))
-    return Verdict(best[0] >= 0.0 and stable, best[0], best[1], best[2])
+    holds = best[0] >= 0.0 and all(rhp_poles(chain, k, b).size == 0
+                                   for k in (0.0, best[2], ke_max) for b in sorted(set(be_range)))
+    return Verdict(holds, best[0], best[1], best[2])

@@ -20,7 +20,7 @@ from telepass.analysis.twoport import MODELS, Chain
 from telepass.errors import ScenarioError
 from telepass.scenario import Scenario
 
-RTOL = 1e-9
+RTOL = 1e-7  # relative tolerance of every bound (7 digits)
 HUGE_STIFFNESS = 1e12  # N/m: a design passing here is taken as guaranteed for every stiffness
 
 
@@ -36,6 +36,15 @@ def chain_with_mu_lambda(scenario: Scenario, mu_lambda: float,
 def _signed(verdict: Verdict) -> float:
     """Margin that is negative whenever the verdict fails (RHP poles included)."""
     return verdict.margin if verdict.holds else min(verdict.margin, -1e-300)
+
+
+def search_margin(check: Callable[[bool], Verdict]) -> float:
+    """Signed margin of `check(refine)` for a root search: a failing grid point is already a
+    proof of failure, so the refinement runs only where the grid passes."""
+    coarse = check(False)
+    if coarse.margin < 0.0:
+        return coarse.margin
+    return _signed(check(True))
 
 
 def largest_passing(margin: Callable[[float], float], start: float, log: bool = False,
@@ -72,20 +81,22 @@ def _root(f, lo: float, hi: float, to_x) -> float:
 def absolute_stability_limit(scenario: Scenario, model: str = "continuous") -> float | None:
     """Largest mu*lam for Llewellyn's absolute stability (numeric; eq. 5 for P-F)."""
     return largest_passing(
-        lambda x: _signed(llewellyn(chain_with_mu_lambda(scenario, x, model))), 0.1)
+        lambda x: search_margin(
+            lambda r: llewellyn(chain_with_mu_lambda(scenario, x, model), refine=r)), 0.1)
 
 
 def bep_limit(scenario: Scenario, ke_max: float, model: str = "continuous") -> float | None:
     """Largest mu*lam for BEP with springs 0 <= K_e <= ke_max (numeric; eq. 6 for P-F)."""
     return largest_passing(
-        lambda x: _signed(bep(chain_with_mu_lambda(scenario, x, model), ke_max)), 0.1)
+        lambda x: search_margin(
+            lambda r: bep(chain_with_mu_lambda(scenario, x, model), ke_max, refine=r)), 0.1)
 
 
 def bep_guaranteed_ke_max(scenario: Scenario, model: str = "continuous") -> float | None:
     """Largest K_e_max for which the scenario's mu*lam is BEP-guaranteed; None: every one."""
     chain = Chain.from_scenario(scenario, model)
-    return largest_passing(lambda k: _signed(bep(chain, k)), 100.0, log=True,
-                           limit=HUGE_STIFFNESS)
+    return largest_passing(lambda k: search_margin(lambda r: bep(chain, k, refine=r)), 100.0,
+                           log=True, limit=HUGE_STIFFNESS)
 
 
 def design_report(scenario: Scenario, ke_max: float | None = None,

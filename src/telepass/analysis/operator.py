@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from telepass.analysis.criteria import POLE_TOL, Verdict, omega_grid, refined_minimum
-from telepass.analysis.design import largest_passing
+from telepass.analysis.design import largest_passing, search_margin
 from telepass.analysis.sampled_poles import closed_loop_poles
 from telepass.analysis.twoport import Chain, hybrid
 
@@ -45,13 +45,13 @@ def bounded_operator(chain: Chain, damping: float, stiffness: float, mass: float
                                                                    stiffness)).real
 
     margin, x = refined_minimum(fun, np.log10(omega_grid(chain, stiffness)), refine)
+    return Verdict(margin >= 0.0 and _stable(chain, damping, stiffness, mass), margin, 10.0**x)
+
+
+def _stable(chain: Chain, damping: float, stiffness: float, mass: float) -> bool:
+    """No right-half-plane pole with the operator on the master (the slave free)."""
     poles = closed_loop_poles(chain, 0.0, 0.0, (mass, damping, stiffness))
-    stable = not np.any(poles.real > POLE_TOL * (1.0 + np.abs(poles)))
-    return Verdict(margin >= 0.0 and stable, margin, 10.0**x)
-
-
-def _signed(v: Verdict) -> float:
-    return v.margin if v.holds else min(v.margin, -1e-300)
+    return not np.any(poles.real > POLE_TOL * (1.0 + np.abs(poles)))
 
 
 def min_operator_damping(chain: Chain, stiffness: float, mass: float = 0.0) -> float | None:
@@ -62,7 +62,7 @@ def min_operator_damping(chain: Chain, stiffness: float, mass: float = 0.0) -> f
     its mu*lam bounds; the margin grows with b_h.
     """
     def margin(b):
-        return _signed(bounded_operator(chain, b, stiffness, mass))
+        return search_margin(lambda r: bounded_operator(chain, b, stiffness, mass, r))
 
     if margin(0.0) >= 0.0:
         return 0.0

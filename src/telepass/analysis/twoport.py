@@ -80,33 +80,39 @@ def measurement_transfer(chain: Chain, s: np.ndarray) -> np.ndarray:
     return chain.G[None, :, :] * (hold[:, None, None] * per_column[:, None, :])
 
 
-def _system(chain: Chain, s: np.ndarray):
-    """A(s) u = B(s) x with u = (F_h, v_s, F_m, F_s), x = (v_m, F_e); eq. (1) and G y."""
-    Gt = measurement_transfer(chain, s)
-    n = s.shape[0]
-    A = np.zeros((n, 4, 4), dtype=complex)
-    B = np.zeros((n, 4, 2), dtype=complex)
-    A[:, 0, 0] = 1.0  # F_h + F_m = (M_m s + B_m) v_m
-    A[:, 0, 2] = 1.0
-    B[:, 0, 0] = chain.M_m * s + chain.B_m
-    A[:, 1, 1] = chain.M_s * s + chain.B_s  # (M_s s + B_s) v_s - F_s = F_e
-    A[:, 1, 3] = -1.0
-    B[:, 1, 1] = 1.0
-    for row, r in ((2, 0), (3, 1)):  # F - G y = 0, y through the measurement transfers
-        g = Gt[:, r, :]
-        A[:, row, row] = 1.0
-        A[:, row, 0] = -g[:, 4]
-        A[:, row, 1] = -(g[:, 1] + g[:, 3])
-        B[:, row, 0] = g[:, 0] + g[:, 2]
-        B[:, row, 1] = g[:, 5]
-    return A, B
+def _factors(chain: Chain, s: np.ndarray):
+    """Per unit port variable: position, velocity and the hold on the command (see above)."""
+    pos = 1.0 / s
+    if chain.T > 0:
+        vel = (-np.expm1(-s * chain.T)) / (s * chain.T) if chain.backward_difference else 1.0
+        return pos, vel, np.exp(-0.5 * s * chain.T)
+    return pos, 1.0, 1.0
 
 
 def hybrid(chain: Chain, omega: np.ndarray) -> np.ndarray:
-    """Hybrid matrix h(jw), shape (n_omega, 2, 2): (F_h, v_s) = h (v_m, F_e)."""
+    """Hybrid matrix h(jw), shape omega.shape + (2, 2): (F_h, v_s) = h (v_m, F_e), in closed
+    form.
+
+    With the commands F_r = a_r v_m + b_r v_s + f_r F_h + e_r F_e (r = m, s; the gains through
+    the measurement transfers), eq. (1) gives P (F_h, v_s) = Q (v_m, F_e) with
+    P = [[1 + f_m, b_m], [-f_s, Z_s - b_s]], Q = [[Z_m - a_m, -e_m], [a_s, 1 + e_s]],
+    Z = M s + B; h = P^-1 Q, elementwise over frequency.
+    """
     s = 1j * np.asarray(omega, dtype=float)
-    A, B = _system(chain, s)
-    return np.linalg.solve(A, B)[:, :2, :]
+    pos, vel, hold = _factors(chain, s)
+    (g00, g01, g02, g03, g04, g05), (g10, g11, g12, g13, g14, g15) = chain.G
+    a0, b0 = hold * (g00 * pos + g02 * vel), hold * (g01 * pos + g03 * vel)
+    a1, b1 = hold * (g10 * pos + g12 * vel), hold * (g11 * pos + g13 * vel)
+    f0, e0, f1, e1 = hold * g04, hold * g05, hold * g14, hold * g15
+    p11, p22 = 1.0 + f0, chain.M_s * s + chain.B_s - b1
+    q11, q12, q22 = chain.M_m * s + chain.B_m - a0, -e0, 1.0 + e1
+    det = p11 * p22 + b0 * f1
+    h = np.empty(s.shape + (2, 2), dtype=complex)
+    h[..., 0, 0] = (p22 * q11 - b0 * a1) / det
+    h[..., 0, 1] = (p22 * q12 - b0 * q22) / det
+    h[..., 1, 0] = (f1 * q11 + p11 * a1) / det
+    h[..., 1, 1] = (f1 * q12 + p11 * q22) / det
+    return h
 
 
 def impedance(h: np.ndarray) -> np.ndarray:

@@ -1,5 +1,7 @@
 """The sampled two-port model (what the kernel runs) against hand-written transfers."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -7,7 +9,7 @@ import telepass
 from telepass.analysis.criteria import omega_grid, raisbeck, rhp_poles
 from telepass.analysis.design import design_report
 from telepass.analysis.sampled_poles import closed_loop_poles
-from telepass.analysis.twoport import Chain, hybrid, terminated_poles
+from telepass.analysis.twoport import Chain, hybrid, measurement_transfer, terminated_poles
 from telepass.errors import ScenarioError
 
 PAPER = telepass.load_scenario("paper")
@@ -107,3 +109,33 @@ def test_design_report_records_its_model():
     assert raisbeck(Chain.from_scenario(PAPER, "sampled")).holds is False
     with pytest.raises(ScenarioError, match="--model"):
         design_report(PAPER, model="discrete")
+
+
+def _solve_reference(chain, w):
+    """The hybrid matrix by a 4x4 linear solve per frequency: u = (F_h, v_s, F_m, F_s),
+    F_h + F_m = Z_m v_m, Z_s v_s - F_s = F_e, F_r = G_r y through the measurement transfers."""
+    s = 1j * w
+    Gt = measurement_transfer(chain, s)
+    A = np.zeros((len(w), 4, 4), dtype=complex)
+    B = np.zeros((len(w), 4, 2), dtype=complex)
+    A[:, 0, 0] = A[:, 0, 2] = 1.0
+    B[:, 0, 0] = chain.M_m * s + chain.B_m
+    A[:, 1, 1], A[:, 1, 3], B[:, 1, 1] = chain.M_s * s + chain.B_s, -1.0, 1.0
+    for row, r in ((2, 0), (3, 1)):
+        A[:, row, row] = 1.0
+        A[:, row, 0] = -Gt[:, r, 4]
+        A[:, row, 1] = -(Gt[:, r, 1] + Gt[:, r, 3])
+        B[:, row, 0] = Gt[:, r, 0] + Gt[:, r, 2]
+        B[:, row, 1] = Gt[:, r, 5]
+    return np.linalg.solve(A, B)[:, :2, :]
+
+
+@pytest.mark.parametrize("model", ["continuous", "sampled"])
+def test_closed_form_hybrid_equals_a_linear_solve_for_any_gains(model):
+    rng = np.random.default_rng(7)
+    w = np.logspace(-1, np.log10(np.pi * 1000), 40)
+    for _ in range(20):
+        chain = dataclasses.replace(Chain.from_scenario(PAPER, model),
+                                    G=rng.normal(size=(2, 6)) * [100, 100, 10, 10, 0.3, 0.3])
+        np.testing.assert_allclose(hybrid(chain, w), _solve_reference(chain, w), rtol=1e-9,
+                                   atol=1e-12)
