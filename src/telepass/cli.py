@@ -48,7 +48,7 @@ def _command(ctx: typer.Context) -> list[str]:
 
 app = typer.Typer(cls=_Group, add_completion=False, no_args_is_help=True,
                   help="Passivity-based bilateral telemanipulation: simulate, reproduce, "
-                       "design, sweep, complementarity.")
+                       "design, identify, sweep, complementarity.")
 MAIN_JOB_PRESETS = ["none", "standard", "extended-full", "extended"]
 FORMATS = ("png", "svg", "pdf")
 
@@ -449,6 +449,11 @@ def complementarity(
         return
     _console().print(summary, markup=False, highlight=False)
     _console().print(f"written to {directory}/", highlight=False)
+
+
+from telepass.identify_cmd import identify_command  # noqa: E402  (registered after the helpers)
+
+app.command("identify")(identify_command)
 
 
 def main() -> None:

@@ -124,3 +124,40 @@ def plot_transparency(scenario: Scenario, ke: float, path: str | Path | None = N
     _title(fig, f"{scenario.name} ({model} model): transmitted impedance against the wall's, "
            f"$K_e$ = {ke:g} N/m")
     return _save(fig, path)
+
+
+def plot_identify(scenario: Scenario, report: dict, path: str | Path | None = None):
+    """Bode plot of the four measured hybrid entries against both models."""
+    from telepass.analysis.identify import measured_array
+
+    plt = _pyplot()
+    f = np.array(report["frequencies"])
+    fine = np.geomspace(f[0], f[-1], 400)
+    h = measured_array(report)
+    fig, axes = plt.subplots(2, 4, figsize=(13, 5.5), sharex=True, constrained_layout=True)
+    models = {m: hybrid(Chain.from_scenario(scenario, m), 2 * np.pi * fine)
+              for m in ("continuous", "sampled")}
+    for k, (i, j) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+        mag, ph = axes[0, k], axes[1, k]
+        ref = np.degrees(np.unwrap(np.angle(models["sampled"][:, i, j])))
+        for m, style in (("continuous", "--"), ("sampled", "-")):
+            mag.loglog(fine, np.abs(models[m][:, i, j]), style, label=f"{m} model")
+            curve = np.degrees(np.unwrap(np.angle(models[m][:, i, j])))
+            curve += 360.0 * np.round((ref[0] - curve[0]) / 360.0)  # the same branch
+            ph.semilogx(fine, curve, style)
+        meas = np.degrees(np.angle(h[:, i, j]))
+        meas += 360.0 * np.round((np.interp(f, fine, ref) - meas) / 360.0)
+        mag.loglog(f, np.abs(h[:, i, j]), "ko", ms=4, label="measured (kernel)")
+        ph.semilogx(f, meas, "ko", ms=4)
+        mag.set_title(f"$h_{{{i + 1}{j + 1}}}$", fontsize=10)
+        ph.set_xlabel("frequency [Hz]")
+        for ax in (mag, ph):
+            ax.grid(alpha=0.3, which="both")
+    axes[0, 0].set_ylabel("magnitude")
+    axes[1, 0].set_ylabel("phase [deg]")
+    _legend(axes[0, 3])
+    errs = ", ".join(f"{m} {100 * r['max_relative_error']:.2f} %"
+                     for m, r in report["models"].items())
+    _title(fig, f"{scenario.name}: hybrid matrix measured on the simulated chain (TDPC "
+           f"{report['tdpc']}); max error up to {report['compare_up_to_hz']:g} Hz: {errs}")
+    return _save(fig, path)

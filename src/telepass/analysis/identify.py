@@ -1,0 +1,110 @@
+"""The hybrid matrix measured on the simulated chain, against the two models (`telepass identify`).
+
+The master is driven through a stiff grip (the human is a termination: h does not depend on
+it) with a small sinusoidal set-point, TDPC off unless asked. From the first harmonics of the
+sampled port signals (least squares on cos, sin and a constant over whole periods after the
+transient), two independent experiments give all four entries of h:
+
+- slave free (the wall far away, F_e = 0): F_h = h11 v_m, v_s = h21 v_m;
+- slave pressed into a stiff wall with a preload, so it stays in contact:
+  h12 = (F_h - h11 v_m) / F_e, h22 = (v_s - h21 v_m) / F_e.
+
+The sampled chain is periodically time-varying: images at k f_s +- f are left out of the
+fundamental, which is what the frequency-domain models describe.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from telepass.analysis.twoport import MODELS, Chain, hybrid
+from telepass.loading import load_scenario
+from telepass.scenario import Scenario
+from telepass.simulate import simulate
+
+GRIP_STIFFNESS, GRIP_DAMPING = 1000.0, 20.0  # N/m, Ns/m: the driving grip
+AMPLITUDE = 1e-3  # m, set-point sinusoid
+PRELOAD = -0.02  # m, set-point offset pressing the slave into the wall at 0
+SETTLE = 1.5  # s before the analysis window
+MIN_WINDOW, MIN_PERIODS = 0.5, 5  # s and periods in the analysis window
+COMPARE_HZ = 50.0  # max_relative_error is taken up to this frequency
+DEFAULT_FREQUENCIES = tuple(float(f) for f in np.geomspace(1.0, 200.0, 12))
+
+
+def phasor(t: np.ndarray, x: np.ndarray, f: float) -> complex:
+    """Complex amplitude X of x(t) ~ Re{X e^{j 2 pi f t}} + c (least squares)."""
+    w = 2 * math.pi * f
+    A = np.column_stack([np.cos(w * t), np.sin(w * t), np.ones_like(t)])
+    (a, b, _), *_ = np.linalg.lstsq(A, x, rcond=None)
+    return complex(a, -b)
+
+
+def _experiment(scenario: Scenario, f: float, wall: float | None, tdpc: str):
+    """Phasors (v_m, F_h, v_s, F_e) of one sinusoidal run; `wall`: stiffness at 0, or free."""
+    periods = max(MIN_PERIODS, math.ceil(MIN_WINDOW * f))
+    window = periods / f
+    over = {"human.stiffness": GRIP_STIFFNESS, "human.damping": GRIP_DAMPING,
+            "human.setpoint": {"type": "sine", "amplitude": AMPLITUDE, "frequency": f,
+                               "offset": PRELOAD if wall is not None else 0.0},
+            "duration": SETTLE + window, "master.initial_position": 0.0,
+            "environment.wall_position": 0.0 if wall is not None else -1e3,
+            "environment.damping": 0.0,
+            "environment.segments": [{"start": 0.0, "stiffness": wall or 0.0}]}
+    result = simulate(load_scenario(scenario, over), tdpc=tdpc)
+    t = np.arange(len(result.q_s)) / scenario.sample_rate
+    keep = t >= t[-1] - window + 0.5 / scenario.sample_rate
+    if wall is not None and not np.all(result.q_s[keep] < 0.0):
+        raise RuntimeError(f"identify: the slave left the wall at {f:g} Hz")
+    return tuple(phasor(t[keep], getattr(result, name)[keep], f)
+                 for name in ("v_m", "F_h", "v_s", "F_e"))
+
+
+def measured_hybrid(scenario: Scenario, frequencies, wall: float = 2000.0,
+                    tdpc: str = "none") -> np.ndarray:
+    """h measured at each frequency (Hz), shape (n, 2, 2)."""
+    h = np.empty((len(frequencies), 2, 2), dtype=complex)
+    for i, f in enumerate(frequencies):
+        vm, fh, vs, _ = _experiment(scenario, f, None, tdpc)
+        h11, h21 = fh / vm, vs / vm
+        vm, fh, vs, fe = _experiment(scenario, f, wall, tdpc)
+        h[i] = [[h11, (fh - h11 * vm) / fe], [h21, (vs - h21 * vm) / fe]]
+    return h
+
+
+def relative_errors(measured: np.ndarray, model: np.ndarray) -> np.ndarray:
+    """Per frequency, the largest |h_meas - h_model| / |h_model| over the four entries."""
+    err = np.abs(measured - model) / np.abs(model)
+    return err.reshape(len(err), -1).max(axis=1)
+
+
+def identify(scenario: Scenario, frequencies=DEFAULT_FREQUENCIES, wall: float = 2000.0,
+             tdpc: str = "none") -> dict[str, Any]:
+    """The `telepass identify --json` answer (without provenance)."""
+    f = np.asarray(frequencies, dtype=float)
+    h = measured_hybrid(scenario, f, wall, tdpc)
+    below = f <= COMPARE_HZ
+    report: dict[str, Any] = {"tdpc": tdpc, "wall_stiffness": wall,
+                              "frequencies": f.tolist(), "compare_up_to_hz": COMPARE_HZ,
+                              "measured": _entries(h), "models": {}}
+    for model in MODELS:
+        hm = hybrid(Chain.from_scenario(scenario, model), 2 * np.pi * f)
+        err = relative_errors(h, hm)
+        report["models"][model] = {
+            "relative_error": err.tolist(),
+            "max_relative_error": float(err[below].max()) if below.any() else None}
+    return report
+
+
+def _entries(h: np.ndarray) -> dict[str, dict[str, list[float]]]:
+    return {f"h{i + 1}{j + 1}": {"re": h[:, i, j].real.tolist(), "im": h[:, i, j].imag.tolist()}
+            for i in range(2) for j in range(2)}
+
+
+def measured_array(report: dict) -> np.ndarray:
+    """The measured h of a report, back as an (n, 2, 2) array."""
+    m = report["measured"]
+    return np.array([[np.array(m[f"h{i}{j}"]["re"]) + 1j * np.array(m[f"h{i}{j}"]["im"])
+                      for j in (1, 2)] for i in (1, 2)]).transpose(2, 0, 1)

@@ -1,0 +1,50 @@
+"""`telepass identify`: harmonic fits and the measured hybrid matrix of the simulated chain."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import telepass
+from telepass.analysis.identify import identify, measured_array, measured_hybrid, phasor
+from telepass.cli import app
+
+PAPER = telepass.load_scenario("paper")
+
+
+def test_phasor_of_a_known_sinusoid():
+    t = np.arange(0.0, 1.0, 1e-3)
+    x = 3.0 * np.cos(2 * np.pi * 7.0 * t - 0.4) + 0.25  # X = 3 e^{-0.4j}, with an offset
+    assert phasor(t, x, 7.0) == pytest.approx(3.0 * np.exp(-0.4j), abs=1e-12)
+
+
+def test_h11_is_the_master_impedance_in_both_models():
+    # P-F: F_m = lam F_e = 0 with the slave free, so h11 = M_m s + B_m exactly (no sampling
+    # in the loop): the measurement must find it whatever the model
+    f = np.array([2.0, 20.0])
+    h = measured_hybrid(PAPER, f)
+    np.testing.assert_allclose(h[:, 0, 0], 0.64 * 2j * np.pi * f + 3.4, rtol=2e-3)
+
+
+def test_cli_writes_the_report_and_the_figure(tmp_path):
+    res = CliRunner().invoke(app, ["identify", "--out", str(tmp_path), "--json"])
+    assert res.exit_code == 0, res.output
+    r = json.loads((tmp_path / "identify.json").read_text())
+    assert r["tdpc"] == "none" and len(r["frequencies"]) == 12
+    assert measured_array(r).shape == (12, 2, 2)
+    assert (tmp_path / "identify-bode.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("args", [["--wall", "0"], ["--tdpc", "nope"], ["--set", "x=1"]])
+def test_cli_bad_input(args):
+    res = CliRunner().invoke(app, ["identify", *args])
+    assert res.exit_code == 2
+
+
+def test_identify_report_fields():
+    r = identify(PAPER, frequencies=[5.0, 80.0])
+    assert set(r["models"]) == {"continuous", "sampled"}
+    # only 5 Hz is below the 50 Hz comparison limit
+    for m in r["models"].values():
+        assert m["max_relative_error"] == m["relative_error"][0]
