@@ -11,6 +11,7 @@ import time
 
 import telepass
 from telepass.analysis.design import design_report
+from telepass.analysis.sampled_poles import _zoh
 
 
 def main() -> None:
@@ -22,6 +23,7 @@ def main() -> None:
         design_report(sc, model=model)  # warm-up
         times = []
         for _ in range(args.repeat):
+            _zoh.cache_clear()  # each answer pays its own discretisations, as a new process
             t0 = time.perf_counter()
             design_report(sc, model=model)
             times.append(time.perf_counter() - t0)

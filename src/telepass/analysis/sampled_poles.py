@@ -16,10 +16,20 @@ from F_h into the slave command is not part of this loop).
 
 from __future__ import annotations
 
+import functools
+from typing import NamedTuple
+
 import numpy as np
 import scipy.linalg
 
 MASTER_STATES = (0, 1, 4)  # q_m, v_m, q_m(k-1)
+
+
+class _Plant(NamedTuple):
+    M_m: float
+    B_m: float
+    M_s: float
+    B_s: float
 
 
 def _continuous(chain, K_e: float, B_e: float, human) -> tuple[np.ndarray, np.ndarray]:
@@ -45,15 +55,25 @@ def _measurements(K_e: float, B_e: float, human) -> np.ndarray:
     return C
 
 
-def closed_loop_matrix(chain, K_e: float = 0.0, B_e: float = 0.0, human=None) -> np.ndarray:
-    """The one-period map of X = (q_m, v_m, q_s, v_s, q_m(k-1), q_s(k-1)) (sampled model)."""
-    T = chain.T
-    A, B = _continuous(chain, K_e, B_e, human)
-    C = _measurements(K_e, B_e, human)
+@functools.lru_cache(maxsize=512)
+def _zoh(M_m: float, B_m: float, M_s: float, B_s: float, T: float, K_e: float, B_e: float,
+         human) -> tuple[np.ndarray, np.ndarray]:
+    """(Phi, Gamma) of the devices and terminations over one period: it does not depend on the
+    controller, so a search over the gains reuses it (callers must not modify the arrays)."""
+    plant = _Plant(M_m, B_m, M_s, B_s)
+    A, B = _continuous(plant, K_e, B_e, human)
     block = np.zeros((6, 6))
     block[:4, :4], block[:4, 4:] = A * T, B * T
     E = scipy.linalg.expm(block)
-    Phi, Gam = E[:4, :4], E[:4, 4:]
+    return E[:4, :4], E[:4, 4:]
+
+
+def closed_loop_matrix(chain, K_e: float = 0.0, B_e: float = 0.0, human=None) -> np.ndarray:
+    """The one-period map of X = (q_m, v_m, q_s, v_s, q_m(k-1), q_s(k-1)) (sampled model)."""
+    T = chain.T
+    Phi, Gam = _zoh(chain.M_m, chain.B_m, chain.M_s, chain.B_s, T, float(K_e), float(B_e),
+                    None if human is None else tuple(float(x) for x in human))
+    C = _measurements(K_e, B_e, human)
     Cx, Cp = C.copy(), np.zeros((6, 2))
     if chain.backward_difference:  # v(k) = (q(k) - q(k-1)) / T
         Cx[2], Cx[3] = 0.0, 0.0
