@@ -49,7 +49,7 @@ def _command(ctx: typer.Context) -> list[str]:
 
 app = typer.Typer(cls=_Group, add_completion=False, no_args_is_help=True,
                   help="Passivity-based bilateral telemanipulation: simulate, reproduce, "
-                       "design, sweep, complementarity.")
+                       "design, identify, sweep, complementarity.")
 MAIN_JOB_PRESETS = ["none", "standard", "extended-full", "extended"]
 FORMATS = ("png", "svg", "pdf")
 
@@ -223,6 +223,9 @@ def design(
                    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
     fmt: FormatOption = None,
+    model: Annotated[str, typer.Option(
+        help="Two-port model: continuous (the paper's) or sampled (as the kernel runs it).")
+    ] = "continuous",
 ) -> None:
     """Frequency-domain design: two-port passivity, absolute stability, bounded environment."""
     from telepass.analysis.design import design_report
@@ -231,20 +234,23 @@ def design(
     try:
         formats = _formats(fmt)
         sc = load_scenario(scenario, set_ or [])
-        names = [f"design-{kind}.{ext}" for kind in ("bound", "re-zin", "eta") for ext in formats]
+        names = [f"design-{kind}.{ext}" for kind in ("bound", "re-zin", "eta", "transparency")
+                 for ext in formats]
         target = OutputDir(out, "design").claim(names) if out is not None else None
-        report = design_report(sc, ke_max)
+        report = design_report(sc, ke_max, model)
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
     if target is not None:
-        from telepass.design_plots import plot_bound_map, plot_eta, plot_re_zin
+        from telepass.design_plots import plot_bound_map, plot_eta, plot_re_zin, plot_transparency
 
         ke = report["bounded_environment"]["ke_max"]
         try:
             for ext in formats:
                 target.write(f"design-bound.{ext}", lambda p: plot_bound_map(sc, report, p))
-                target.write(f"design-re-zin.{ext}", lambda p: plot_re_zin(sc, ke, p))
-                target.write(f"design-eta.{ext}", lambda p: plot_eta(sc, p))
+                target.write(f"design-re-zin.{ext}", lambda p: plot_re_zin(sc, ke, p, model))
+                target.write(f"design-eta.{ext}", lambda p: plot_eta(sc, p, model))
+                target.write(f"design-transparency.{ext}",
+                             lambda p: plot_transparency(sc, ke, p, model))
             target.finish()
         except (OSError, ScenarioError) as exc:
             raise _write_failed(out, exc) from None
@@ -260,7 +266,7 @@ def _print_design(name: str, r: dict, out: Path | None) -> None:
     as_max = "none" if ab["mu_lambda_max"] is None else f"{ab['mu_lambda_max']:.4f}"
     bep_max = "unbounded" if be["mu_lambda_max"] is None else f"{be['mu_lambda_max']:.4f}"
     lines = [
-        f"telepass design: {name}   (mu*lam = {r['mu_lambda']:.4g})",
+        f"telepass design: {name}   (mu*lam = {r['mu_lambda']:.4g}, {r['model']} model)",
         f"  two-port passive (Raisbeck):        {'yes' if r['two_port_passive'] else 'no'}",
         f"  absolutely stable (Llewellyn):      {'yes' if ab['stable'] else 'no'}"
         f"   largest mu*lam {as_max}",
@@ -269,6 +275,25 @@ def _print_design(name: str, r: dict, out: Path | None) -> None:
         "  this mu*lam is guaranteed for walls up to "
         + ("every stiffness" if guaranteed is None else f"{guaranteed:.4g} N/m"),
     ]
+    if "bounded_operator" in r:
+        bo, bi = r["bounded_operator"], r["bounded_impedance_stability"]
+        need = bo["min_operator_damping"]
+        lines.append(f"  Bounded Operator, human b_h = {bo['human_damping']:g} Ns/m: "
+                     f"{'passive' if bo['passive'] else 'not passive'}   needs b_h >= "
+                     + ("(none passes)" if need is None else f"{need:.4g} Ns/m"))
+        bi_max = "none" if bi["mu_lambda_max"] is None else f"{bi['mu_lambda_max']:.4f}"
+        lines.append(f"  bounded-impedance AS (b_h >= {bi['human_damping']:g}): "
+                     f"{'yes' if bi['stable'] else 'no'}   largest mu*lam {bi_max}")
+    if "transparency" in r:
+        t = r["transparency"]
+        lines.append(f"  transparency on {t['stiffness']:g} N/m: Z-width {t['z_width']:.3f} "
+                     f"decades, |Z_t/Z_e| {t['ratio_low']:.3g} at 0.1 Hz (ideal "
+                     f"{t['ideal_ratio']:.3g})")
+    for port in r.get("sampled_passivity", []):
+        lines.append(f"  sampled {port['port']} loop (Colgate): needs "
+                     f"{port['required_damping']:.4g} Ns/m, has {port['physical_damping']:.4g}: "
+                     + ("passive" if port["passive"] else
+                        f"not passive near {port['worst_frequency']:.4g} Hz"))
     if out is not None:
         lines.append(f"figures written to {out}/")
     _console().print("\n".join(lines), highlight=False, markup=False)
@@ -427,6 +452,11 @@ def complementarity(
         return
     _console().print(summary, markup=False, highlight=False)
     _console().print(f"written to {directory}/", highlight=False)
+
+
+from telepass.identify_cmd import identify_command  # noqa: E402  (registered after the helpers)
+
+app.command("identify")(identify_command)
 
 
 def main() -> None:
