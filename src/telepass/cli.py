@@ -55,6 +55,8 @@ FORMATS = ("png", "svg", "pdf")
 
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", help="Override a scenario field, e.g. controller.kp=3000 (repeatable).")]
+ModelOption = Annotated[str, typer.Option(
+    help="Two-port model: continuous (the paper's) or sampled (as the kernel runs it).")]
 FormatOption = Annotated[list[str] | None, typer.Option(
     "--format", help="Figure format: png (default), svg or pdf (repeatable).")]
 
@@ -223,9 +225,7 @@ def design(
                    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
     fmt: FormatOption = None,
-    model: Annotated[str, typer.Option(
-        help="Two-port model: continuous (the paper's) or sampled (as the kernel runs it).")
-    ] = "continuous",
+    model: ModelOption = "continuous",
 ) -> None:
     """Frequency-domain design: two-port passivity, absolute stability, bounded environment."""
     from telepass.analysis.design import design_report
@@ -413,6 +413,7 @@ def complementarity(
     scheduler: ExecutorOptions[1] = None,
     set_: SetOption = None,
     fmt: FormatOption = None,
+    model: ModelOption = "continuous",
 ) -> None:
     """Where the FD design guarantees and where the TDPC must act: JSON, 2 figures, summary."""
     from telepass.complementarity import complementarity as run_map
@@ -431,7 +432,7 @@ def complementarity(
              *(f"complementarity-{kind}.{ext}" for kind in ("energy", "map") for ext in formats)])
         executor = make_executor(workers, scheduler)
         with _progress_bar(f"complementarity {sc.name}") as progress:
-            report = run_map(sc, ke, mu_lambda, fraction, executor, progress)
+            report = run_map(sc, ke, mu_lambda, fraction, executor, progress, model)
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
     except KeyboardInterrupt:

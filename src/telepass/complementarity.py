@@ -25,6 +25,7 @@ from telepass.analysis.design import (
     bep_guaranteed_ke_max,
     bep_limit,
     bep_limit_curve,
+    check_model,
     has_closed_form,
 )
 from telepass.contact import VERDICTS, is_unstable
@@ -118,15 +119,16 @@ _RMS_FIELDS = ("damper_force_rms", "position_tracking_rms", "felt_force_rms",
                "force_tracking_rms")
 
 
-def default_mu_lambda(base: Scenario, kes: list[float], count: int = 40) -> list[float]:
+def default_mu_lambda(base: Scenario, kes: list[float], count: int = 40,
+                      model: str = "continuous") -> list[float]:
     """A log axis centred on what matters: the scenario's mu*lam and its FD bounds.
 
     From a third of the smallest to three times the largest of: the scenario's mu*lam, the
     absolute-stability bound (eq. 5) and the BEP bounds (eq. 6) at the swept stiffnesses.
     """
     c = base.controller
-    marks = [c.position_scale * c.force_scale, absolute_stability_limit(base),
-             *(bep_limit(base, k) for k in (kes[0], kes[-1]))]
+    marks = [c.position_scale * c.force_scale, absolute_stability_limit(base, model),
+             *(bep_limit(base, k, model) for k in (kes[0], kes[-1]))]
     found = [m for m in marks if m is not None and m > 0]
     return np.geomspace(min(found) / 3, max(found) * 3, count).tolist()
 
@@ -147,11 +149,16 @@ def _preset_entry(table: _Table, row: int) -> dict[str, Any]:
 def complementarity(scenario: Scenario | str, ke: list[float] | str | None = None,
                     mu_lambda: list[float] | str | None = None,
                     fraction: float = DEFAULT_FRACTION, executor=None,
-                    progress=None) -> dict[str, Any]:
-    """The `complementarity.json` dict (see the README) of a scenario."""
+                    progress=None, model: str = "continuous") -> dict[str, Any]:
+    """The `complementarity.json` dict (see the README) of a scenario.
+
+    `model` is the FD model of the guaranteed region (`telepass.analysis.design.MODELS`):
+    `continuous`, the paper's, or `sampled`, the two-port as the kernel runs it.
+    """
     base = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    check_model(model)
     kes = _axis(DEFAULT_KE if ke is None else ke, "--ke")
-    mls = (default_mu_lambda(base, kes) if mu_lambda is None
+    mls = (default_mu_lambda(base, kes, model=model) if mu_lambda is None
            else _axis(mu_lambda, "--mu-lambda"))
     if not (math.isfinite(fraction) and 0 < fraction < 1):
         raise ScenarioError("--fraction", None, f"must be between 0 and 1 (got {fraction})")
@@ -170,7 +177,7 @@ def complementarity(scenario: Scenario | str, ke: list[float] | str | None = Non
                        "presets": {p: _preset_entry(table, r) for p, r in rows.items()}})
     cells = [[len(line) + a * len(kes) + b for b in range(len(kes))] for a in range(len(mls))]
     stable_map = [[table.stable(r) for r in row] for row in cells]
-    bep = [bep_limit(base, k) for k in kes]
+    bep = [bep_limit(base, k, model) for k in kes]
     violations = [{"ke": k, "mu_lambda": ml}
                   for a, ml in enumerate(mls) for b, k in enumerate(kes)
                   if stable_map[a][b] is False and (bep[b] is None or ml <= bep[b])]
@@ -180,9 +187,10 @@ def complementarity(scenario: Scenario | str, ke: list[float] | str | None = Non
     onset = next((e["ke"] for e in per_ke if e["none_stable"] is False), None)
     activation = next((e["ke"] for e in per_ke if e["presets"]["extended"]["damper_energy"]
                        > fraction * e["presets"]["standard"]["damper_energy"]), None)
-    guaranteed = bep_guaranteed_ke_max(base)
+    guaranteed = bep_guaranteed_ke_max(base, model)
     return {
         "scenario": base.name,
+        "model": model,
         "mu_lambda": mu * lam,
         "fraction": fraction,
         "fd_guaranteed_ke_max": guaranteed,
@@ -193,17 +201,17 @@ def complementarity(scenario: Scenario | str, ke: list[float] | str | None = Non
         "per_ke": per_ke,
         "map": {"ke": kes, "mu_lambda": mls, "none_stable": stable_map,
                 "verdicts": [[_worst(table.verdicts(r)) for r in row] for row in cells],
-                "bep_mu_lambda_max": bep, "bep_curve": _bep_curve(base, kes, bep),
-                "absolute_stability_mu_lambda_max": absolute_stability_limit(base),
+                "bep_mu_lambda_max": bep, "bep_curve": _bep_curve(base, kes, bep, model),
+                "absolute_stability_mu_lambda_max": absolute_stability_limit(base, model),
                 "violations": violations, "no_contact": no_contact},
         "tdpc_options": preset_options(base, PRESETS),
     }
 
 
-def _bep_curve(base: Scenario, kes: list[float], bep: list[float | None]
+def _bep_curve(base: Scenario, kes: list[float], bep: list[float | None], model: str
                ) -> dict[str, list[float | None]]:
     """The eq. (6) bound on a fine K_e grid where it has a closed form, else at the swept K_e."""
-    if not has_closed_form(base):
+    if model != "continuous" or not has_closed_form(base):
         return {"ke": kes, "mu_lambda_max": bep}
     fine = np.geomspace(kes[0], kes[-1], 200)
     values = bep_limit_curve(base, fine)
@@ -225,7 +233,8 @@ def summary_markdown(report: dict[str, Any]) -> str:
     rescued = [e for e in unstable
                if not any(is_unstable(v) for v in e["presets"]["extended"]["verdicts"])]
     kes = [e["ke"] for e in per_ke]
-    lines = [f"# Complementarity map: {report['scenario']} (mu*lam = {report['mu_lambda']:.4g})",
+    lines = [f"# Complementarity map: {report['scenario']} (mu*lam = {report['mu_lambda']:.4g}, "
+             f"{report['model']} FD model)",
              "",
              f"Swept wall stiffness {kes[0]:.4g} ... {kes[-1]:.4g} N/m ({len(kes)} values); "
              f"the map covers {len(m['ke'])} x {len(m['mu_lambda'])} (K_e, mu*lam) points "

@@ -99,9 +99,11 @@ def plot_map(report: dict[str, Any], path: str | Path | None = None):
                   vmin=-0.5, vmax=len(_CLASS_STYLE) - 0.5, shading="flat")
     curve = m["bep_curve"]
     bep = np.array([np.nan if v is None else v for v in curve["mu_lambda_max"]])
-    ax.plot(curve["ke"], bep, color="C0", lw=2, label="BEP bound on mu*lam, eq. (6)")
+    label = ("BEP bound on mu*lam, eq. (6)" if report["model"] == "continuous"
+             else f"BEP bound on mu*lam, {report['model']} model")
+    ax.plot(curve["ke"], bep, color="C0", lw=2, label=label)
     as_max = m["absolute_stability_mu_lambda_max"]
-    if as_max is not None:
+    if as_max:  # null or 0 (no mu*lam is absolutely stable): no line on a log axis
         ax.axhline(as_max, color="C1", ls="--", lw=1.5,
                    label=f"absolute stability, eq. (5): {as_max:.4f}")
     ax.axhline(report["mu_lambda"], color="k", lw=1,
@@ -119,5 +121,6 @@ def plot_map(report: dict[str, Any], path: str | Path | None = None):
     ax.set_xlabel("wall stiffness $K_e$ [N/m]")
     ax.set_ylabel("mu*lam [-]")
     _title(fig, f"{report['scenario']}: contact stability without TDPC against the FD bounds"
+           f" ({report['model']} model)"
            + (f" ({len(m['violations'])} VIOLATIONS)" if m["violations"] else ""))
     return _save(fig, path)

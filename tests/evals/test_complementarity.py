@@ -51,3 +51,13 @@ def test_summary_reports_the_measured_numbers(report):
     assert f"{report['fd_guaranteed_ke_max']:.4g} N/m" in text
     assert f"{report['instability_onset_ke']:.4g} N/m" in text
     assert "bug to find" not in text
+
+
+def test_the_sampled_fd_region_is_sufficient_too():
+    # the FD model of what the kernel runs (telepass design --model sampled): guaranteed up to
+    # 488 N/m for mu*lam = 0.375 (README), and still no unstable point inside its region
+    sampled = complementarity("paper", ke="100:10000:12log", model="sampled")
+    assert sampled["model"] == "sampled"
+    assert sampled["fd_guaranteed_ke_max"] == pytest.approx(488.45, rel=1e-3)
+    assert sampled["map"]["violations"] == []
+    assert "sampled FD model" in summary_markdown(sampled)

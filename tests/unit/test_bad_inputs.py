@@ -93,6 +93,7 @@ CASES = [
     (None, ["sweep", "paper", "--grid", "controller.kv=1,2", "--scheduler", "x"], "--scheduler"),
     (None, ["complementarity", "paper", "--ke", "-1,100"], "--ke: values must be numbers > 0"),
     (None, ["complementarity", "paper", "--mu-lambda", "0:1:3"], "--mu-lambda: values must be"),
+    (None, ["complementarity", "paper", "--model", "discrete"], "--model: must be one of"),
     # Numbers the build cannot compute with: a reciprocal or a square that overflows to inf.
     (("mass = 0.64", "mass = 1e-320"), ["run"],
      "master.mass: is too small to compute with (its reciprocal overflows to inf)"),

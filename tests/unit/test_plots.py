@@ -45,7 +45,7 @@ def _report(rebounds=(0, 1, 3)):
     per_ke = [{"ke": k, "presets": {"none": preset(0.0, n), "standard": preset(1.0, 0),
                                     "extended": preset(0.1 * (i + 1), 0)}}
               for i, (k, n) in enumerate(zip(kes, rebounds, strict=True))]
-    return {"scenario": "paper", "mu_lambda": 0.375, "fraction": 0.01,
+    return {"scenario": "paper", "model": "continuous", "mu_lambda": 0.375, "fraction": 0.01,
             "fd_guaranteed_ke_max": 500.0, "instability_onset_ke": 1000.0,
             "extended_activation_ke": 1000.0, "per_ke": per_ke,
             "map": {"ke": kes, "mu_lambda": [0.1, 1.0],

@@ -99,6 +99,12 @@ def bep_guaranteed_ke_max(scenario: Scenario, model: str = "continuous") -> floa
                            log=True, limit=HUGE_STIFFNESS)
 
 
+def check_model(model: str) -> None:
+    """Refuse (ScenarioError) a model name that is not one of MODELS."""
+    if model not in MODELS:
+        raise ScenarioError("--model", None, f"must be one of {', '.join(MODELS)} (got {model!r})")
+
+
 def design_report(scenario: Scenario, ke_max: float | None = None,
                   model: str = "continuous", human_mass: float = 0.0) -> dict[str, Any]:
     """The `telepass design --json` answer (see the README), for the `continuous` (the
@@ -112,8 +118,7 @@ def design_report(scenario: Scenario, ke_max: float | None = None,
         ke_max = max(seg.stiffness for seg in scenario.environment.segments)
     if not (ke_max > 0 and math.isfinite(ke_max)):
         raise ScenarioError("--ke-max", None, f"must be a finite stiffness > 0 (got {ke_max})")
-    if model not in MODELS:
-        raise ScenarioError("--model", None, f"must be one of {', '.join(MODELS)} (got {model!r})")
+    check_model(model)
     c = scenario.controller
     mu_lambda = c.position_scale * c.force_scale
     chain = Chain.from_scenario(scenario, model)
