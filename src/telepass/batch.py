@@ -25,23 +25,29 @@ N_PRESS_FIELDS = len(PRESS_FIELDS)
 
 
 @njit(cache=True, nogil=True)
-def run_batch(dev, q0, human, sp_tables, sp_index, wall, starts, stiffs, n_segs, G, tdpc,
-              hardware, noise, rates, n_periods, n_sub, velocity, summary, rows, n_valid, series):
+def run_batch(dev, q0, human, sp_tables, sp_index, sp_width, wall, starts, stiffs, n_segs, G,
+              tdpc, hardware, noise, rates, n_periods, n_sub, velocity, summary, rows, n_valid,
+              series):
     """Run r = 0 .. R-1 with the r-th row of every per-run array; metrics into `rows[r]`.
 
-    `sp_tables[sp_index[r]]` is run r's set-point table; segment arrays are padded to the
-    longest schedule (`n_segs[r]` entries are used); `noise[r]` is (2, 0) when no run of the
-    batch is noisy, else padded with zeros; `summary[r]` = `summary_parameters`. `series` is
-    (R, signals, samples) to keep the time series, or (0, 0, 0) not to.
+    `sp_tables[sp_index[r], :, :sp_width[r]]` is run r's set-point table (width 0: none, the
+    kernel computes the set-point from `human[r]`); segment arrays are padded to the longest
+    schedule (`n_segs[r]` entries are used); `noise[r]` is (2, 0) when no run of the batch is
+    noisy, else padded with zeros; `summary[r]` = `summary_parameters`. `series` is (R, signals,
+    samples) to keep the time series, or (0, 0, 0) not to.
     """
     keep = series.shape[0] > 0
     for r in range(dev.shape[0]):
         n = n_periods[r]
         out = np.zeros((N_SIGNALS, n + 1))
         seg_starts = starts[r, :n_segs[r]]
-        n_valid[r] = run_kernel(dev[r], q0[r], human[r], sp_tables[sp_index[r]], wall[r],
-                                seg_starts, stiffs[r, :n_segs[r]], G[r], tdpc[r], hardware[r],
-                                noise[r], rates[r], n, n_sub[r], velocity[r], out)
+        args = (dev[r], q0[r], human[r])
+        rest = (wall[r], seg_starts, stiffs[r, :n_segs[r]], G[r], tdpc[r], hardware[r],
+                noise[r], rates[r], n, n_sub[r], velocity[r], out)
+        if sp_width[r] > 0:
+            n_valid[r] = run_kernel(*args, sp_tables[sp_index[r], :, :sp_width[r]], *rest)
+        else:
+            n_valid[r] = run_kernel(*args, None, *rest)
         presses = np.empty(((n + 1) // 2 + 1, N_PRESS_FIELDS))  # press_capacity(n + 1)
         summarise(out, n_valid[r], n + 1, seg_starts, summary[r], rows[r], presses)
         if keep:
@@ -70,11 +76,13 @@ def run_scenarios(runs: list[tuple[Scenario, str | None]],
     """Simulate each (at least one) (scenario, preset) pair; presets as in `simulate`."""
     inputs = [kernel_inputs(sc, resolve(sc.tdpc, preset)) for sc, preset in runs]
     R = len(inputs)
-    (dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, noise, rates, n_periods, n_sub,
-     velocity) = zip(*inputs, strict=True)
-    tables: dict[int, int] = {}
-    sp_index = np.array([tables.setdefault(id(t), len(tables)) for t in sp], dtype=np.int64)
-    sp_tables = _stack_padded(list({id(t): t for t in sp}.values()))
+    (dev, q0, human, sp_table, wall, starts, stiffs, G, tdpc, hardware, noise, rates, n_periods,
+     n_sub, velocity) = zip(*inputs, strict=True)
+    present = [t if t is not None else np.zeros((2, 0)) for t in sp_table]
+    tables: dict[int, int] = {}  # each shared table once
+    sp_index = np.array([tables.setdefault(id(t), len(tables)) for t in present], dtype=np.int64)
+    sp_tables = _stack_padded(list({id(t): t for t in present}.values()))
+    sp_width = np.array([t.shape[1] for t in present], dtype=np.int64)
     n_segs = np.array([len(s) for s in starts], dtype=np.int64)
     width = int(n_segs.max())
     pad_starts = _stack_padded(starts, fill=np.inf)  # a start never reached: no segment
@@ -87,7 +95,7 @@ def run_scenarios(runs: list[tuple[Scenario, str | None]],
     series = np.zeros((R, N_SIGNALS, samples) if keep_timeseries else (0, 0, 0))
     summary = np.array([summary_parameters(sc) for sc, _ in runs])
     run_batch(np.array(dev).reshape(R, 4), np.array(q0).reshape(R, 2),
-              np.array(human).reshape(R, 2), sp_tables, sp_index,
+              np.array(human).reshape(R, -1), sp_tables, sp_index, sp_width,
               np.array(wall).reshape(R, 2), pad_starts, pad_stiffs, n_segs,
               np.array(G).reshape(R, 2, 6), np.array(tdpc).reshape(R, -1),
               np.array(hardware).reshape(R, 3), noise_arr, np.array(rates, dtype=np.float64),

@@ -20,6 +20,7 @@ from numba import njit
 
 from telepass.controllers import controller_forces
 from telepass.models import device_acceleration, human_force, stiffness_at, wall_force
+from telepass.setpoints import setpoint_stage
 from telepass.tdpc import (
     actuator_energy,
     balance_update,
@@ -56,11 +57,14 @@ def _rates(t, q_m, v_m, q_s, v_s, dev, human, wall, starts, stiffs, x_d, xdot_d,
 
 
 @njit(cache=True)
-def _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp, Fm, Fs):
+def _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp, sample_rate, x_d, xdot_d,
+                Fm, Fs):
     """Advance the plant state `x` in place over period k with held forces.
 
-    `sp` holds the set-point and its rate at every half RK4 step (index k*2*n_sub + i).
-    The state lives in scalars inside the period (registers, not memory): 2.3x faster.
+    The set-point is taken at every half RK4 step, stage i = k*2*n_sub + ... (`setpoint_stage`);
+    (x_d, xdot_d) is its value at the start of the period; returns its value at the end (the
+    next sample's), so a computed set-point is evaluated once per stage. The state lives in
+    scalars inside the period (registers, not memory): 2.3x faster.
     """
     h = T / n_sub
     c = h / 6.0
@@ -68,22 +72,22 @@ def _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp, Fm, Fs):
     for j in range(n_sub):
         i0 = (k * n_sub + j) * 2
         t = (k + j / n_sub) * T
+        xd_mid, xdotd_mid = setpoint_stage(sp, human, i0 + 1, n_sub, sample_rate)
+        xd_end, xdotd_end = setpoint_stage(sp, human, i0 + 2, n_sub, sample_rate)
         a1m, a1s, p1m, p1s, p1h, p1e = _rates(t, q_m, v_m, q_s, v_s, dev, human, wall, starts,
-                                              stiffs, sp[0, i0], sp[1, i0], Fm, Fs)
+                                              stiffs, x_d, xdot_d, Fm, Fs)
         qm2, vm2 = q_m + 0.5 * h * v_m, v_m + 0.5 * h * a1m
         qs2, vs2 = q_s + 0.5 * h * v_s, v_s + 0.5 * h * a1s
         a2m, a2s, p2m, p2s, p2h, p2e = _rates(t + 0.5 * h, qm2, vm2, qs2, vs2, dev, human, wall,
-                                              starts, stiffs, sp[0, i0 + 1], sp[1, i0 + 1], Fm,
-                                              Fs)
+                                              starts, stiffs, xd_mid, xdotd_mid, Fm, Fs)
         qm3, vm3 = q_m + 0.5 * h * vm2, v_m + 0.5 * h * a2m
         qs3, vs3 = q_s + 0.5 * h * vs2, v_s + 0.5 * h * a2s
         a3m, a3s, p3m, p3s, p3h, p3e = _rates(t + 0.5 * h, qm3, vm3, qs3, vs3, dev, human, wall,
-                                              starts, stiffs, sp[0, i0 + 1], sp[1, i0 + 1], Fm,
-                                              Fs)
+                                              starts, stiffs, xd_mid, xdotd_mid, Fm, Fs)
         qm4, vm4 = q_m + h * vm3, v_m + h * a3m
         qs4, vs4 = q_s + h * vs3, v_s + h * a3s
         a4m, a4s, p4m, p4s, p4h, p4e = _rates(t + h, qm4, vm4, qs4, vs4, dev, human, wall, starts,
-                                              stiffs, sp[0, i0 + 2], sp[1, i0 + 2], Fm, Fs)
+                                              stiffs, xd_end, xdotd_end, Fm, Fs)
         q_m += c * (v_m + 2.0 * vm2 + 2.0 * vm3 + vm4)
         v_m += c * (a1m + 2.0 * a2m + 2.0 * a3m + a4m)
         q_s += c * (v_s + 2.0 * vs2 + 2.0 * vs3 + vs4)
@@ -92,7 +96,9 @@ def _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp, Fm, Fs):
         W_s += c * (p1s + 2.0 * p2s + 2.0 * p3s + p4s)
         W_h += c * (p1h + 2.0 * p2h + 2.0 * p3h + p4h)
         W_e += c * (p1e + 2.0 * p2e + 2.0 * p3e + p4e)
+        x_d, xdot_d = xd_end, xdotd_end
     x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7] = q_m, v_m, q_s, v_s, W_m, W_s, W_h, W_e
+    return x_d, xdot_d
 
 
 @njit(cache=True, inline="always")
@@ -107,13 +113,15 @@ def _saturate(F, max_force):
 
 
 @njit(cache=True)
-def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, noise, sample_rate,
-               n_periods, n_sub, velocity_mode, out):
+def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, noise,
+               sample_rate, n_periods, n_sub, velocity_mode, out):
     """Simulate samples k = 0 .. n_periods into `out` (len(SIGNALS) x n_periods+1).
 
-    dev = (M_m, B_m, M_s, B_s); q0 = (q_m, q_s) at rest; human = (K_h, B_h); sp = set-point
-    and rate (2 x n_periods*2*n_sub+1) at t = i T / (2 n_sub); wall = (q_w, B_e);
-    starts/stiffs = stiffness schedule; G = 2x6 controller gains;
+    dev = (M_m, B_m, M_s, B_s); q0 = (q_m, q_s) at rest; human = (K_h, B_h, *the set-point's
+    `telepass.setpoints.setpoint_parameters`); sp = set-point and rate (2 x
+    n_periods*2*n_sub+1) at t = i T / (2 n_sub), or None to compute them from `human` (a
+    separate compilation, the same numbers bit for bit); wall = (q_w, B_e); starts/stiffs =
+    stiffness schedule; G = 2x6 controller gains;
     tdpc = `telepass.tdpc.kernel_parameters`; hardware = (encoder resolution, force-sensor
     bias, actuator force limit); noise = force-sensor noise on (F_h, F_e) per sample, shape
     (2, n_periods+1), or (2, 0) for none.
@@ -133,6 +141,7 @@ def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, nois
     noisy = noise.shape[1] > 0
     M_m, B_m, M_s, B_s = dev[0], dev[1], dev[2], dev[3]
 
+    x_d, xdot_d = setpoint_stage(sp, human, 0, n_sub, sample_rate)
     H = 0.0
     q_m_prev, q_s_prev = _quantise(x[0], resolution), _quantise(x[2], resolution)
     vm_prev, vs_prev = 0.0, 0.0  # velocity estimates at k-1 (at rest before the run)
@@ -144,9 +153,8 @@ def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, nois
                 and math.isfinite(v_s)) or max(abs(q_m), abs(q_s), abs(v_m),
                                                abs(v_s)) > DIVERGENCE_LIMIT:
             return k
-        i_sp = k * 2 * n_sub
-        F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, human, wall, starts, stiffs,
-                                sp[0, i_sp], sp[1, i_sp])
+        F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, human, wall, starts, stiffs, x_d,
+                                xdot_d)
         # What the controller measures: encoder readings and force-sensor readings.
         qm_meas, qs_meas = _quantise(q_m, resolution), _quantise(q_s, resolution)
         Fh_meas, Fe_meas = F_h + bias, F_e + bias
@@ -200,6 +208,6 @@ def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, nois
         Fm_held = _saturate(F_m + F_pas, max_force)
         Fs_held = _saturate(F_s + F_pas_s, max_force)
         if k < n_periods:
-            _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp, Fm_held,
-                        Fs_held)
+            x_d, xdot_d = _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp,
+                                      sample_rate, x_d, xdot_d, Fm_held, Fs_held)
     return n_periods + 1

@@ -1,35 +1,20 @@
 """Continuous-time models of Section II: devices (eq. 1), human, environment.
 
+The human's set-point trajectory is in `telepass.setpoints`.
+
 These are compiled (numba) so the kernel can call them inside its loop; they are plain
 functions of numbers and can be called from Python as well.
 """
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
-
-from telepass.scenario import ConstantSetpoint, SineSetpoint
 
 
 @njit(cache=True)
 def device_acceleration(M: float, B: float, v: float, F_total: float) -> float:
     """Acceleration of a 1-DOF device, eq. (1): F_h + F_m = M q'' + B q' (resp. F_e + F_s)."""
     return (F_total - B * v) / M
-
-
-def setpoint(sp: SineSetpoint | ConstantSetpoint, t: np.ndarray) -> np.ndarray:
-    """Human set-point x_d(t) and its rate, shape (2, len(t)).
-
-    sine: offset + amplitude sin(2 pi frequency t + phase); constant: position.
-    Evaluated up front on the kernel's stage-time grid (vectorised, no trig in the loop).
-    """
-    if sp.type == "sine":
-        w = 2.0 * np.pi * sp.frequency
-        angle = w * t + sp.phase
-        return np.vstack([sp.offset + sp.amplitude * np.sin(angle),
-                          sp.amplitude * w * np.cos(angle)])
-    return np.vstack([np.full_like(t, sp.position), np.zeros_like(t)])
 
 
 @njit(cache=True)

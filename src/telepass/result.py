@@ -17,6 +17,8 @@ UNITS = {"t": "s", "q_m": "m", "q_s": "m", "v_m": "m/s", "v_s": "m/s", "F_h": "N
          "F_s": "N", "F_e": "N", "F_pas": "N", "F_pas_s": "N", "H": "J", "W_m": "J", "W_s": "J",
          "W_h": "J", "W_e": "J"}
 
+CSV_BLOCK = 65_536  # rows converted to Python objects at once
+
 
 @dataclass
 class Result:
@@ -73,7 +75,10 @@ class Result:
         with path.open("w", newline="", encoding="utf-8") as fh:
             writer = csv.writer(fh)
             writer.writerow(f"{name} [{UNITS[name]}]" for name in arrays)
-            writer.writerows(np.column_stack(list(arrays.values())).tolist())
+            columns = list(arrays.values())
+            for start in range(0, len(self.t), CSV_BLOCK):  # Python floats, a block at a time
+                block = [c[start:start + CSV_BLOCK] for c in columns]
+                writer.writerows(np.column_stack(block).tolist())
         return path
 
     def plot(self, path: str | Path | None = None):

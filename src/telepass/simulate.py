@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
 import numpy as np
 
+from telepass.budget import check_run_bytes
 from telepass.controllers import gain_matrix
 from telepass.errors import ScenarioError
 from telepass.kernel import SIGNALS, VELOCITY_BACKWARD, VELOCITY_MEASURED, run_kernel
 from telepass.loading import load_scenario
-from telepass.models import setpoint
 from telepass.result import Result
-from telepass.scenario import ConstantSetpoint, Scenario, SineSetpoint
+from telepass.scenario import Scenario
+from telepass.setpoints import setpoint_parameters, setpoint_table
 from telepass.tdpc import kernel_parameters, resolve
 
 # Largest (rate x RK4 step): keeps the plant integration accurate, far inside RK4's stability.
@@ -26,9 +26,9 @@ def simulate(scenario: Scenario | str, tdpc: str | None = None) -> Result:
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     options = resolve(scenario.tdpc, tdpc)  # refuses an unknown preset
-    n = scenario.n_samples
-    out = np.zeros((len(SIGNALS), n + 1))
-    n_valid = run_kernel(*kernel_inputs(scenario, options), out)
+    inputs = kernel_inputs(scenario, options)  # refuses a run too large, before allocating
+    out = np.zeros((len(SIGNALS), scenario.n_samples + 1))
+    n_valid = run_kernel(*inputs, out)
     return Result.from_kernel(scenario, options, out, n_valid)
 
 
@@ -57,16 +57,11 @@ def plant_substeps(scenario: Scenario) -> int:
     return max(scenario.integrator.substeps, math.ceil(steps))
 
 
-@lru_cache(maxsize=16)
-def _setpoint_table(sp: SineSetpoint | ConstantSetpoint, sample_rate: float, n_samples: int,
-                    n_sub: int) -> np.ndarray:
-    """Set-point and rate at every half RK4 step, shared by the runs that agree on them.
-
-    Cached: the kernel only reads it, and a sweep would otherwise spend most of its Python
-    time recomputing the same sines.
-    """
-    stage_times = np.arange(n_samples * 2 * n_sub + 1) / (2 * n_sub * sample_rate)
-    return setpoint(sp, stage_times)
+def run_substeps(scenario: Scenario) -> int:
+    """`plant_substeps`, once the run is known to fit in memory (`telepass.budget`)."""
+    n_sub = plant_substeps(scenario)
+    check_run_bytes(scenario, n_sub)
+    return n_sub
 
 
 def force_noise(scenario: Scenario) -> np.ndarray:
@@ -80,13 +75,13 @@ def force_noise(scenario: Scenario) -> np.ndarray:
 def kernel_inputs(scenario: Scenario, options) -> tuple:
     """The flat arguments of `run_kernel` (all but the output array)."""
     m, s, h, env = scenario.master, scenario.slave, scenario.human, scenario.environment
-    n_sub = plant_substeps(scenario)
+    n_sub = run_substeps(scenario)
     velocity = VELOCITY_MEASURED if scenario.sensors.velocity == "measured" else VELOCITY_BACKWARD
     return (
         np.array([m.mass, m.damping, s.mass, s.damping]),
         np.array([m.initial_position, s.initial_position]),
-        np.array([h.stiffness, h.damping]),
-        _setpoint_table(h.setpoint, float(scenario.sample_rate), scenario.n_samples, n_sub),
+        np.concatenate([[h.stiffness, h.damping], setpoint_parameters(h.setpoint)]),
+        setpoint_table(h.setpoint, float(scenario.sample_rate), scenario.n_samples, n_sub),
         np.array([env.wall_position, env.damping]),
         np.array([seg.start for seg in env.segments]),
         np.array([seg.stiffness for seg in env.segments]),

@@ -5,10 +5,12 @@ import pytest
 
 import telepass
 from telepass.kernel import SIGNALS, run_kernel
-from telepass.simulate import _setpoint_table, kernel_inputs, plant_substeps
+from telepass.setpoints import setpoint_table
+from telepass.simulate import kernel_inputs, plant_substeps
 from telepass.tdpc import resolve
 
-FREE = {"duration": 1.0, "environment.wall_position": -5.0}  # the slave never reaches the wall
+FREE = {"duration": 1.0, "environment.segments.1.start": 0.5,
+        "environment.wall_position": -5.0}  # the slave never reaches the wall
 
 
 def _run(overrides, preset="none"):
@@ -54,7 +56,8 @@ def test_a_stiff_wall_needs_the_refined_plant_step():
     # 1e7 N/m on the 0.61 kg slave: omega = 4049 rad/s. One RK4 step per 1 ms period has
     # omega h = 4.05 > 2.83, outside RK4's stability interval: in contact the plant itself
     # blows up until the slave is thrown out of the wall (which the unilateral wall limits).
-    sc = telepass.load_scenario("paper", {"duration": 6.0, "environment.segments.0.stiffness":
+    sc = telepass.load_scenario("paper", {"duration": 6.0, "environment.segments.1.start": 3.0,
+                                          "environment.segments.0.stiffness":
                                           1e7, "environment.segments.1.stiffness": 1e7})
     inputs = list(kernel_inputs(sc, resolve(sc.tdpc, "extended")))
     assert inputs[-2] == plant_substeps(sc) == 81
@@ -62,7 +65,7 @@ def test_a_stiff_wall_needs_the_refined_plant_step():
     def run(n_sub):
         args = inputs.copy()
         args[-2] = n_sub
-        args[3] = _setpoint_table(sc.human.setpoint, sc.sample_rate, sc.n_samples, n_sub)
+        args[3] = setpoint_table(sc.human.setpoint, sc.sample_rate, sc.n_samples, n_sub)
         out = np.zeros((len(SIGNALS), sc.n_samples + 1))
         return run_kernel(*args, out), out
 

@@ -1,8 +1,7 @@
 import numpy as np
 import pytest
 
-from telepass.models import human_force, setpoint, stiffness_at, wall_force
-from telepass.scenario import ConstantSetpoint, SineSetpoint
+from telepass.models import human_force, stiffness_at, wall_force
 
 
 def test_wall_pushes_only_while_in_contact():
@@ -29,12 +28,3 @@ def test_human_is_a_spring_damper_to_the_setpoint():
     assert human_force(20.0, 4.0, 0.1, 0.2, 0.05, 0.5) == pytest.approx(-0.2)
 
 
-def test_sine_setpoint_and_rate():
-    sp = SineSetpoint(type="sine", amplitude=0.4, frequency=0.16)
-    # quarter period t = 1/(4 * 0.16) = 1.5625 s: x_d = 0.4, rate 0;
-    # at t = 0: x_d = 0, rate = 0.4 * 2 pi 0.16
-    x = setpoint(sp, np.array([0.0, 1.5625]))
-    assert x[0] == pytest.approx([0.0, 0.4])
-    assert x[1] == pytest.approx([0.4 * 2 * np.pi * 0.16, 0.0], abs=1e-12)
-    c = setpoint(ConstantSetpoint(type="constant", position=0.1), np.array([0.0, 3.0]))
-    assert c.tolist() == [[0.1, 0.1], [0.0, 0.0]]

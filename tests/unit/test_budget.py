@@ -1,0 +1,101 @@
+"""The memory estimate of one run: what it counts, that it matches what a run allocates, and
+that a run over the limit is refused before anything is allocated."""
+
+import importlib
+
+import numpy as np
+import pytest
+
+import telepass
+from telepass import budget
+from telepass.budget import MAX_RUN_BYTES, check_run_bytes, run_bytes
+from telepass.contact import PRESS_FIELDS
+from telepass.kernel import SIGNALS
+from telepass.metrics import press_capacity
+from telepass.simulate import kernel_inputs, plant_substeps
+
+simulate_module = importlib.import_module("telepass.simulate")  # not the function
+
+
+def test_the_paper_run_needs_its_arrays_press_table_and_setpoint_table():
+    sc = telepass.load_scenario("paper")  # 15001 samples, 2 RK4 steps per period
+    assert run_bytes(sc, 2) == {
+        "output": 15 * 15001 * 8,
+        "result": 16 * 15001 * 8,
+        "presses": (15001 // 2 + 1) * 11 * 8,
+        "noise": 0,
+        "setpoint": 2 * (15000 * 4 + 1) * 8,
+    }
+    assert (len(SIGNALS), len(PRESS_FIELDS)) == (15, 11)
+
+
+def test_noise_is_counted_only_when_there_is_some():
+    sc = telepass.load_scenario("paper", {"sensors.force_noise": 0.1})
+    assert run_bytes(sc, 2)["noise"] == 2 * 15001 * 8
+
+
+def test_the_estimate_is_what_a_run_allocates():
+    sc = telepass.load_scenario("paper", {"duration": 9.0, "sensors.force_noise": 0.1})
+    n_sub = plant_substeps(sc)
+    estimate = run_bytes(sc, n_sub)
+    result = telepass.simulate(sc, "extended")
+    assert sum(a.nbytes for a in result.arrays().values()) == estimate["result"]
+    inputs = kernel_inputs(sc, result.tdpc)
+    assert inputs[3].nbytes == estimate["setpoint"]
+    assert inputs[10].nbytes == estimate["noise"]
+    assert np.zeros((len(SIGNALS), sc.n_samples + 1)).nbytes == estimate["output"]
+    presses = press_capacity(sc.n_samples + 1) * len(PRESS_FIELDS) * 8
+    assert presses == estimate["presses"]
+
+
+def test_a_run_over_the_limit_is_refused_with_what_it_would_need():
+    sc = telepass.load_scenario("paper", {"duration": 1e5})  # 1e8 samples
+    with pytest.raises(telepass.ScenarioError) as err:
+        check_run_bytes(sc, 2)
+    assert str(err.value) == ("scenario 'paper': duration: one run of 100000001 samples would "
+                              "need 27.2 GiB of memory (limit 2 GiB); shorten duration or lower "
+                              "sample_rate")
+
+
+def _at(samples: int):
+    return telepass.load_scenario("paper", {"duration": samples / 1000})
+
+
+def test_the_largest_run_accepted_is_the_last_within_the_limit():
+    lo, hi = 1000, 10**8  # accepted, refused
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        try:
+            check_run_bytes(_at(mid), 2)
+            lo = mid
+        except telepass.ScenarioError:
+            hi = mid
+    assert sum(run_bytes(_at(lo), 2).values()) <= MAX_RUN_BYTES
+    assert sum(run_bytes(_at(hi), 2).values()) > MAX_RUN_BYTES
+    assert 7.0e6 < lo < 7.5e6  # about two hours at 1 kHz: 292 bytes per sample
+
+
+class _CountingNumpy:
+    """numpy for `telepass.simulate`, recording every array it is asked to allocate."""
+
+    def __init__(self):
+        self.allocated = []
+
+    def zeros(self, *args, **kwargs):
+        self.allocated.append(args)
+        return np.zeros(*args, **kwargs)
+
+    def __getattr__(self, name):
+        return getattr(np, name)
+
+
+def test_simulate_refuses_before_allocating(monkeypatch):
+    counting = _CountingNumpy()
+    monkeypatch.setattr(simulate_module, "np", counting)
+    monkeypatch.setattr(budget, "MAX_RUN_BYTES", 10**6)  # the paper run needs 5.3 MB
+    with pytest.raises(telepass.ScenarioError, match=r"would need 0.00497 GiB .* 0.000931 GiB"):
+        telepass.simulate("paper", "none")
+    assert counting.allocated == []
+    monkeypatch.setattr(budget, "MAX_RUN_BYTES", 10**7)
+    telepass.simulate("paper", "none")
+    assert ((len(SIGNALS), 15001),) in counting.allocated  # the output array, once allowed
