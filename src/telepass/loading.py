@@ -15,6 +15,7 @@ from pydantic import BaseModel, ValidationError
 
 from telepass.errors import ScenarioError
 from telepass.scenario import Scenario
+from telepass.tomltext import loads, parse, read_file
 
 BUILTIN_PACKAGE = "telepass.scenarios"
 
@@ -53,37 +54,27 @@ def _read(name_or_path: str | Path) -> tuple[str, dict[str, Any]]:
     if path.suffix != ".toml" and not path.exists() and str(name_or_path) in builtin_names():
         name = str(name_or_path)
         text = (resources.files(BUILTIN_PACKAGE) / f"{name}.toml").read_text(encoding="utf-8")
-        return f"built-in scenario '{name}'", _parse_toml(text, f"built-in scenario '{name}'")
+        return f"built-in scenario '{name}'", parse(text, f"built-in scenario '{name}'")
     source = str(path)
     if not path.exists():
         choices = ", ".join(builtin_names())
         raise ScenarioError(source, None,
                             f"no such file or built-in scenario (built-ins: {choices})")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = getattr(exc, "strerror", None) or exc
-        raise ScenarioError(source, None, f"cannot read: {reason}") from None
-    return source, _parse_toml(text, source)
-
-
-def _parse_toml(text: str, source: str) -> dict[str, Any]:
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(source, None, f"malformed TOML: {exc}") from None
+    return source, parse(read_file(path, source), source)
 
 
 def _validate(data: dict[str, Any], source: str, overridden: set[str],
               override_source: str) -> Scenario:
+    """The validated scenario; an error names `source`, or `override_source` when there are
+    overrides (the document was valid without them, so they caused it, whichever key it is:
+    `--set duration=5` puts a segment starting at 7.8 s after the end of the run)."""
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
         # An unknown key is the likeliest cause of the other errors: report it first.
         errors = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
         key, problem = _describe(errors[0], data)
-        related = any(key.startswith(k) or k.startswith(key) for k in overridden)
-        raise ScenarioError(override_source if related else source, key, problem) from None
+        raise ScenarioError(override_source if overridden else source, key, problem) from None
 
 
 def _describe(error: dict[str, Any], data: dict[str, Any]) -> tuple[str, str]:
@@ -113,15 +104,20 @@ def _describe(error: dict[str, Any], data: dict[str, Any]) -> tuple[str, str]:
         field, problem = problem.split(": ", 1)  # a model validator names its field first
         path.extend(field.split("."))
     elif not isinstance(error.get("input"), dict | list):
-        problem += f" (got {error.get('input')!r})"
+        problem += f" (got {_shortened(repr(error.get('input')))})"
     return ".".join(path) or "(top level)", problem
+
+
+def _shortened(text: str, limit: int = 60) -> str:
+    """`text`, cut to `limit` characters: a 1 MiB value stays out of the one-line message."""
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
 
 
 def _siblings(path: list[str]) -> list[str]:
     """Field names allowed at `path` (all union members' fields where a union sits there)."""
     models: list[type[BaseModel]] = [Scenario]
     for part in path:
-        if part.isdigit():
+        if _is_index(part):
             continue
         nxt: list[type[BaseModel]] = []
         for model in models:
@@ -165,37 +161,57 @@ def _parse_overrides(overrides: list[str] | dict[str, Any], source: str) -> dict
 def parse_value(raw: str, key: str, source: str = "--set") -> Any:
     """A TOML value (`3000`, `1e3`, `true`, `"x"`, `[1, 2]`); a bare word is a string."""
     try:
-        return tomllib.loads(f"v = {raw}")["v"]
+        return loads(f"v = {raw}", source, key)["v"]
     except tomllib.TOMLDecodeError:
         if raw and all(c.isalnum() or c in "-_." for c in raw):
             return raw
-        raise ScenarioError(source, key, f"cannot parse value {raw!r}") from None
+        raise ScenarioError(source, key, f"cannot parse value {_shortened(repr(raw))}") from None
 
 
 def _assign(data: dict[str, Any], key: str, value: Any, source: str) -> None:
     """Set `data[a][b][0]...` for key 'a.b.0...'; every step must already exist."""
+    parent, part = _parent(data, key, source)
+    parent[part] = value
+
+
+def value_at(data: dict[str, Any], key: str, source: str) -> Any:
+    """`data[a][b][0]...` for key 'a.b.0...' (a ScenarioError naming `source` if absent)."""
+    parent, part = _parent(data, key, source)
+    return parent[part]
+
+
+def canonical_key(key: str) -> str:
+    """`key` with its list indices written plainly: `segments.01` and `segments.1` are one."""
+    return ".".join(str(int(part)) if _is_index(part) else part for part in key.split("."))
+
+
+def _is_index(part: str) -> bool:
+    return part.isascii() and part.isdigit()  # "²".isdigit() too, but int("²") fails
+
+
+def _parent(data: dict[str, Any], key: str, source: str) -> tuple[Any, Any]:
+    """The list or table that holds the last part of `key`, and that part (index or name)."""
     node: Any = data
     parts = key.split(".")
     for depth, part in enumerate(parts):
         here = ".".join(parts[: depth + 1])
-        last = depth == len(parts) - 1
         if isinstance(node, list):
-            if not part.isdigit():
+            if not _is_index(part):
                 raise ScenarioError(source, here, "expected a list index")
-            if int(part) >= len(node):
+            step: Any = int(part)
+            if step >= len(node):
                 raise ScenarioError(
                     source, here, f"index out of range (the list has {len(node)} items)"
                 )
-            if last:
-                node[int(part)] = value
-            node = node[int(part)]
         elif isinstance(node, dict):
             if part not in node:
                 raise ScenarioError(
                     source, here, "unknown key" + _did_you_mean(part, sorted(node))
                 )
-            if last:
-                node[part] = value
-            node = node[part]
+            step = part
         else:
             raise ScenarioError(source, here, "is a value, not a table or list")
+        if depth == len(parts) - 1:
+            return node, step
+        node = node[step]
+    raise AssertionError("unreachable: a key has at least one part")

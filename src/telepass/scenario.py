@@ -26,6 +26,13 @@ def _squarable(value: float) -> float:
     return value
 
 
+def _angular(value: float) -> float:
+    """A frequency the build turns into a rate, 2 pi f: refused when that overflows to inf."""
+    if math.isinf(2.0 * math.pi * value):
+        raise ValueError("is too large to compute with (2 pi times it overflows to inf)")
+    return value
+
+
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
 # Masses and the sample rate: the build uses their reciprocals (1/M, T = 1/rate) and squares.
@@ -62,7 +69,7 @@ class Controller(_Strict):
 class SineSetpoint(_Strict):
     type: Literal["sine"]
     amplitude: float  # m
-    frequency: NonNegative  # Hz
+    frequency: Annotated[float, Field(ge=0), AfterValidator(_angular)]  # Hz
     phase: float = 0.0  # rad
     offset: float = 0.0  # m
 
@@ -177,6 +184,14 @@ class Scenario(_Strict):
             raise ValueError(f"duration: more than {MAX_SAMPLES} samples at this sample_rate")
         if self.duration * self.sample_rate < 1:
             raise ValueError("duration: shorter than one sample period")
+        return self
+
+    @model_validator(mode="after")
+    def _segments_in_run(self) -> Scenario:
+        for i, segment in enumerate(self.environment.segments):
+            if segment.start >= self.duration:
+                raise ValueError(f"environment.segments.{i}.start: {segment.start:g} s is not "
+                                 f"before the end of the run (duration = {self.duration:g} s)")
         return self
 
     @property

@@ -30,7 +30,8 @@ def test_run_writes_metrics_timeseries_and_figures(tmp_path):
 
 def test_run_json_prints_metrics_json(tmp_path):
     result = runner.invoke(app, ["run", "paper", "--tdpc", "extended", "--json",
-                                 "--out", str(tmp_path), "--set", "duration=2"])
+                                 "--out", str(tmp_path), "--set", "duration=2",
+                                 "--set", "environment.segments.1.start=1"])
     assert result.exit_code == 0, result.output
     printed = json.loads(result.stdout)
     assert printed == json.loads((tmp_path / "metrics.json").read_text())
@@ -72,7 +73,7 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path, args):
 def test_sweep_writes_dataset_and_csv_and_resumes_without_rerunning(tmp_path):
     out = tmp_path / "s"
     args = ["sweep", "paper", "--grid", "controller.kv=60,80", "--tdpc", "none",
-            "--set", "duration=1", "--out", str(out)]
+            "--set", "duration=1", "--set", "environment.segments.1.start=0.5", "--out", str(out)]
     first = runner.invoke(app, args)
     assert first.exit_code == 0, first.output
     assert {p.name for p in out.iterdir()} == {"sweep.json", "chunks", "sweep.nc", "sweep.csv",

@@ -36,7 +36,8 @@ def test_a_refined_preset_names_each_changed_key(section, label):
 
 def _refined_scenario(tmp_path):
     path = tmp_path / "refined.toml"
-    path.write_text(PAPER_TOML.replace("[tdpc]", "[tdpc]\ndevice_dynamics = true", 1))
+    text = PAPER_TOML.replace("start = 7.8", "start = 0.25")  # inside the short runs below
+    path.write_text(text.replace("[tdpc]", "[tdpc]\ndevice_dynamics = true", 1))
     return path
 
 

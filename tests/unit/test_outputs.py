@@ -11,7 +11,7 @@ from telepass.cli import app
 from telepass.outputs import RECORD, OutputDir
 
 runner = CliRunner()
-SHORT = ["--set", "duration=0.5", "--tdpc", "none"]
+SHORT = ["--set", "duration=0.5", "--set", "environment.segments.1.start=0.25", "--tdpc", "none"]
 
 
 def test_run_refuses_a_file_it_did_not_write_and_changes_nothing(tmp_path):
@@ -77,7 +77,7 @@ def _record(directory):
 
 def test_a_rerun_removes_its_stale_outputs_and_keeps_other_commands_and_foreign_files(tmp_path):
     (tmp_path / "notes.txt").write_text("keep\n")
-    two = ["run", "paper", "--set", "duration=0.5", "--tdpc", "none", "--tdpc", "standard",
+    two = ["run", "paper", *SHORT[:4], "--tdpc", "none", "--tdpc", "standard",
            "--out", str(tmp_path)]
     assert runner.invoke(app, two).exit_code == 0
     assert runner.invoke(app, ["design", "paper", "--out", str(tmp_path)]).exit_code == 0

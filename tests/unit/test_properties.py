@@ -27,7 +27,8 @@ def test_compensating_dissipation_never_lowers_the_balance(H, dH_m, dH_s, dK_m, 
     assert never <= when + 1e-12 <= always + 2e-12
 
 
-SC = telepass.load_scenario("paper", ["duration=3", "environment.segments.0.stiffness=2000"])
+SC = telepass.load_scenario("paper", ["duration=3", "environment.segments.0.stiffness=2000",
+                                      "environment.segments.1.start=1.5"])
 
 
 @given(kp=st.floats(100, 1e4), kv=st.floats(1, 100), mass=st.floats(0.1, 2),

@@ -21,7 +21,8 @@ from telepass.scenario import Scenario
 from telepass.tdpc import resolve
 
 runner = CliRunner()
-SHORT = ["--set", "duration=0.5", "--set", "controller.kp=3500"]
+SHORT = ["--set", "duration=0.5", "--set", "environment.segments.1.start=0.25",
+         "--set", "controller.kp=3500"]
 HEADER = ["telepass_version", "command", "overrides", "seed", "scenario"]
 
 
@@ -62,7 +63,8 @@ def test_run_metrics_json_carries_provenance_and_each_runs_tdpc_options(tmp_path
 
 
 def test_command_is_the_argument_list_as_given_in_a_real_process(tmp_path):
-    args = ["run", "paper", "--tdpc", "none", "--set", "duration=0.2", "--json",
+    args = ["run", "paper", "--tdpc", "none", "--set", "duration=0.2",
+            "--set", "environment.segments.1.start=0.1", "--json",
             "--out", str(tmp_path)]
     proc = subprocess.run([sys.executable, "-m", "telepass", *args], capture_output=True,
                           text=True, check=True)
@@ -70,7 +72,8 @@ def test_command_is_the_argument_list_as_given_in_a_real_process(tmp_path):
 
 
 def test_metrics_json_is_byte_identical_on_rerun(tmp_path):
-    args = ["run", "paper", "--tdpc", "standard", "--set", "duration=1", "--out", str(tmp_path)]
+    args = ["run", "paper", "--tdpc", "standard", "--set", "duration=1",
+            "--set", "environment.segments.1.start=0.5", "--out", str(tmp_path)]
     texts = []
     for _ in range(2):
         assert runner.invoke(app, args).exit_code == 0
@@ -104,7 +107,7 @@ def test_complementarity_json_describes_itself_and_its_runs(tmp_path):
 
 
 def test_the_api_sweep_records_the_overrides_given_and_no_command(tmp_path):
-    overrides = {"duration": 0.5}
+    overrides = {"duration": 0.5, "environment.segments.1.start": 0.25}
     ds = telepass.sweep("paper", {"controller.kv": [60.0, 80.0]}, ["none", "standard"],
                         out=tmp_path, overrides=overrides)
     sc = telepass.load_scenario("paper", overrides)
@@ -125,7 +128,8 @@ def test_the_api_sweep_records_the_overrides_given_and_no_command(tmp_path):
 
 def test_the_cli_sweep_manifest_holds_the_command_and_a_resume_with_other_workers_runs(tmp_path):
     base = ["sweep", "paper", "--grid", "controller.kv=60,80", "--tdpc", "none",
-            "--set", "duration=0.5", "--out", str(tmp_path)]
+            "--set", "duration=0.5", "--set", "environment.segments.1.start=0.25",
+            "--out", str(tmp_path)]
     for workers in ("1", "2"):
         args = [*base, "--workers", workers]
         result = runner.invoke(app, args)
