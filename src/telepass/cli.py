@@ -348,7 +348,8 @@ def sweep(
         sc = load_scenario(scenario, set_ or [])
         directory = out or Path("telepass-out") / f"sweep-{sc.name}"
         executor = make_executor(workers, scheduler)
-        with _progress_bar(f"sweep {sc.name}") as progress:  # the sweep applies --set itself
+        # connected before the sweep makes DIR: an unreachable scheduler leaves nothing
+        with executor, _progress_bar(f"sweep {sc.name}") as progress:  # it applies --set
             ds = run_sweep(scenario, axes, tdpc, executor=executor, out=directory,
                            keep_timeseries=keep_timeseries, progress=progress,
                            overrides=set_ or [], command=_command(ctx))
@@ -402,7 +403,7 @@ def complementarity(
             ["complementarity.json", "summary.md",
              *(f"complementarity-{kind}.{ext}" for kind in ("energy", "map") for ext in formats)])
         executor = make_executor(workers, scheduler)
-        with _progress_bar(f"complementarity {sc.name}") as progress:
+        with executor, _progress_bar(f"complementarity {sc.name}") as progress:
             report = run_map(sc, ke, mu_lambda, fraction, executor, progress)
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None

@@ -29,7 +29,7 @@ from telepass.analysis.design import (
 )
 from telepass.contact import VERDICTS, is_unstable
 from telepass.errors import ScenarioError
-from telepass.grid import Point, check_points, parse_spec
+from telepass.grid import Point, check_count, check_points, parse_spec
 from telepass.loading import load_scenario
 from telepass.provenance import preset_options
 from telepass.scenario import Scenario
@@ -155,6 +155,7 @@ def complementarity(scenario: Scenario | str, ke: list[float] | str | None = Non
            else _axis(mu_lambda, "--mu-lambda"))
     if not (math.isfinite(fraction) and 0 < fraction < 1):
         raise ScenarioError("--fraction", None, f"must be between 0 and 1 (got {fraction})")
+    check_count(len(kes) * (len(PRESETS) + len(mls)), "--ke/--mu-lambda")
     mu, lam = base.controller.position_scale, base.controller.force_scale
     line: list[Point] = [(_stiffness_overrides(base, k), p) for k in kes for p in PRESETS]
     grid: list[Point] = [({**_stiffness_overrides(base, k), "controller.force_scale": ml / mu},

@@ -3,17 +3,25 @@
 A chunk is a pure function call (`telepass.sweeps.run_chunk`), so the executor only decides
 where it runs, never what it computes: results are identical bit for bit on every executor.
 The compiled batch releases the GIL, so local threads use all cores without copying data
-between processes.
+between processes. An executor entered again while entered (a sweep given one the caller has
+already entered) keeps its pool or connection: the caller can connect first, and a scheduler
+that cannot be reached then fails before anything is written.
 """
 
 from __future__ import annotations
 
+import logging
 import os
+import re
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor, as_completed
 from typing import Any
 
 from telepass.errors import ScenarioError
+
+CONNECT_TIMEOUT = "10s"  # to a remote scheduler
+MAX_LOCAL_WORKERS = 4 * (os.cpu_count() or 1)  # local:N processes (each loads telepass)
+_TCP = re.compile(r"tcp://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.-]+)(?::(?P<port>[0-9]{1,5}))?")
 
 
 class LocalExecutor:
@@ -24,13 +32,17 @@ class LocalExecutor:
             raise ScenarioError("--workers", None, f"must be >= 1 (got {workers})")
         self.workers = workers or os.cpu_count() or 1
         self._pool: ThreadPoolExecutor | None = None
+        self._depth = 0
 
     def __enter__(self) -> LocalExecutor:
-        self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="telepass-sweep")
+        if self._depth == 0:
+            self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="telepass-sweep")
+        self._depth += 1
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self._pool is not None:
+        self._depth -= 1
+        if self._depth == 0 and self._pool is not None:
             # On Ctrl-C: drop queued chunks; a running chunk ends on its own (it is short).
             self._pool.shutdown(wait=exc[0] is None, cancel_futures=True)
             self._pool = None
@@ -55,37 +67,47 @@ class DaskExecutor:
         self.address = address
         self._client: Any = None
         self._cluster: Any = None
+        self._depth = 0
         if address.startswith("local:"):
             count = address.removeprefix("local:")
-            if not count.isdigit() or int(count) < 1:
-                raise ScenarioError("--scheduler", None, f"local:N needs a worker count >= 1 "
-                                    f"(got {address!r})")
+            if not (count.isascii() and count.isdigit()
+                    and 1 <= int(count) <= MAX_LOCAL_WORKERS):
+                raise ScenarioError("--scheduler", None, f"local:N needs a worker count from 1 "
+                                    f"to {MAX_LOCAL_WORKERS} (got {address!r})")
             self.workers = int(count)
-        elif "://" in address:
+        elif _is_tcp_address(address):
             self.workers = 0  # known once connected
         else:
             raise ScenarioError("--scheduler", None, f"expected tcp://host:port or local:N "
                                 f"(got {address!r})")
 
     def __enter__(self) -> DaskExecutor:
+        self._depth += 1
+        if self._depth == 1:
+            self._connect()
+        return self
+
+    def _connect(self) -> None:
         from distributed import Client, LocalCluster
 
         try:
             if self.address.startswith("local:"):
                 self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
                                              processes=True, dashboard_address=None,
-                                             host="127.0.0.1")
+                                             host="127.0.0.1", silence_logs=logging.ERROR)
                 self._client = Client(self._cluster)
             else:
-                self._client = Client(self.address, timeout="10s")
+                self._client = Client(self.address, timeout=CONNECT_TIMEOUT)
                 self.workers = sum(self._client.nthreads().values())
         except (OSError, TimeoutError) as exc:
             self.__exit__(None, None, None)
             raise ScenarioError("--scheduler", None,
                                 f"cannot reach {self.address}: {exc}") from None
-        return self
 
     def __exit__(self, *exc: object) -> None:
+        self._depth -= 1
+        if self._depth > 0:
+            return
         if self._client is not None:
             self._client.close()
         if self._cluster is not None:
@@ -104,6 +126,12 @@ class DaskExecutor:
 
     def __repr__(self) -> str:
         return f"dask {self.address} ({self.workers} workers)"
+
+
+def _is_tcp_address(address: str) -> bool:
+    """`tcp://host` or `tcp://host:port` with a port from 1 to 65535."""
+    match = _TCP.fullmatch(address)
+    return match is not None and (match["port"] is None or 1 <= int(match["port"]) <= 65535)
 
 
 def make_executor(workers: int | None = None,

@@ -1,7 +1,9 @@
 """Sweep grids: `KEY=SPEC` parsing, axes checked against the scenario, points in C order.
 
 SPEC is `start:stop:count` (linear, both ends included), `start:stop:countlog` (log-spaced,
-both ends > 0) or a comma list of values (TOML values, bare words as strings).
+both ends > 0) or a comma list of values (TOML values, bare words as strings). An axis is one
+field, a value (not a table or list), given once under one name, with distinct values; a grid
+holds at most MAX_POINTS runs, counted before any is made.
 """
 
 from __future__ import annotations
@@ -13,12 +15,13 @@ from typing import Any
 import numpy as np
 
 from telepass.errors import ScenarioError
-from telepass.loading import load_scenario, parse_value
+from telepass.loading import canonical_key, load_scenario, parse_value, value_at
 from telepass.scenario import PRESET_NAMES, Scenario
 
 SOURCE = "--grid"
 # One sweep point: the overrides that make its scenario, and its TDPC preset.
 Point = tuple[dict[str, Any], str]
+MAX_POINTS = 100_000  # runs in one grid: ten times the benchmark sweep
 
 
 def parse_spec(key: str | None, spec: str, source: str = SOURCE) -> list[Any]:
@@ -45,9 +48,10 @@ def _range(key: str | None, spec: str, source: str) -> list[float] | list[int]:
         raise ScenarioError(source, key, f"start and stop must be numbers, got {spec!r}") from None
     if not (math.isfinite(start) and math.isfinite(stop)):
         raise ScenarioError(source, key, f"start and stop must be finite, got {spec!r}")
-    if not raw_count.isdigit() or int(raw_count) < 1:
+    if not (raw_count.isascii() and raw_count.isdigit()) or int(raw_count) < 1:
         raise ScenarioError(source, key, f"count must be a whole number >= 1, got {spec!r}")
     count = int(raw_count)
+    check_count(count, source, key)
     if count == 1 and start != stop:
         raise ScenarioError(source, key, f"count 1 needs start == stop, got {spec!r}")
     if log:
@@ -76,21 +80,49 @@ def parse_grid(items: list[str]) -> dict[str, list[Any]]:
     return grid
 
 
+def check_count(runs: int, source: str = SOURCE, key: str | None = None) -> None:
+    """Refuse more than MAX_POINTS runs (before their values or points are made)."""
+    if runs > MAX_POINTS:
+        raise ScenarioError(source, key, f"{runs} runs, more than the limit of {MAX_POINTS}")
+
+
 def check_axes(base: Scenario, grid: dict[str, list[Any]], presets: list[str]) -> None:
-    """Every axis value must make a valid scenario on its own, and presets must exist."""
+    """Every axis is a distinct field with distinct values that each make a valid scenario on
+    their own; presets must exist; the grid stays within MAX_POINTS."""
     if "tdpc.preset" in grid:
         raise ScenarioError(SOURCE, "tdpc.preset", "use --tdpc for the preset axis")
+    check_count(math.prod(len(v) for v in grid.values()) * len(presets))
+    document = base.model_dump()
+    names: dict[str, str] = {}
     for key, values in grid.items():
-        if len(set(map(repr, values))) != len(values):
-            raise ScenarioError(SOURCE, key, "repeated value")
+        same = names.setdefault(canonical_key(key), key)
+        if same != key:
+            raise ScenarioError(SOURCE, key, f"the same field as {same}, given twice")
+        field = value_at(document, key, SOURCE)
+        if isinstance(field, dict | list):
+            kind = "table" if isinstance(field, dict) else "list"
+            raise ScenarioError(SOURCE, key, f"is a {kind}, not a value: grid one of its "
+                                f"fields (such as {_leaf_example(key, field)})")
+        seen: set[Any] = set()
         for value in values:
-            load_scenario(base, {key: value}, SOURCE)
+            made = value_at(load_scenario(base, {key: value}, SOURCE).model_dump(), key, SOURCE)
+            if made in seen:  # as validated: 1 and 1.0, or 0.0 and -0.0, are one value
+                raise ScenarioError(SOURCE, key, f"repeated value {value!r}")
+            seen.add(made)
     for preset in presets:
         if preset not in PRESET_NAMES:
             raise ScenarioError("--tdpc", None, f"unknown preset {preset!r} (presets: "
                                 f"{', '.join(PRESET_NAMES)})")
     if len(set(presets)) != len(presets):
         raise ScenarioError("--tdpc", None, "repeated preset")
+
+
+def _leaf_example(key: str, node: Any) -> str:
+    """The first value under `node` (a table or list at `key`), as a grid key."""
+    while isinstance(node, dict | list):
+        part, node = next(iter(node.items())) if isinstance(node, dict) else (0, node[0])
+        key = f"{key}.{part}"
+    return key
 
 
 def grid_points(grid: dict[str, list[Any]], presets: list[str]) -> list[Point]:
@@ -101,8 +133,9 @@ def grid_points(grid: dict[str, list[Any]], presets: list[str]) -> list[Point]:
 
 
 def check_points(base: Scenario, points: list[Point], source: str = SOURCE) -> None:
-    """Every point makes a valid scenario that can be integrated: errors before any run."""
-    from telepass.simulate import plant_substeps
+    """Every point makes a valid scenario that can be integrated and fits in memory: errors
+    before any run."""
+    from telepass.simulate import run_substeps
 
     for overrides, _ in points:
-        plant_substeps(load_scenario(base, overrides, source))
+        run_substeps(load_scenario(base, overrides, source))

@@ -48,6 +48,10 @@ def test_points_are_the_cartesian_product_in_c_order():
     ("1:inf:3", "must be finite"),
     ("1:2:x", "count must be a whole number"),
     ("1:2:0", "count must be a whole number"),
+    ("1:2:-3", "count must be a whole number"),
+    ("1:2:\u00b2", "count must be a whole number"),  # a superscript two: a digit, not an int
+    ("a:b:c", "start and stop must be numbers, got 'a:b:c'"),
+    ("0:1:100001", "100001 runs, more than the limit of 100000"),
     ("1:2:1", "count 1 needs start == stop"),
     ("0:10:3log", "a log range needs start and stop > 0"),
     ("1,[2", "cannot parse value"),
@@ -78,9 +82,29 @@ def test_bad_grid_items(items, message):
     ({"tdpc.preset": ["none"]}, ["none"], "use --tdpc"),
     ({"controller.kp": [1.0]}, ["extendd"], "--tdpc: unknown preset 'extendd'"),
     ({"controller.kp": [1.0]}, ["none", "none"], "repeated preset"),
+    ({"controller.kp": [1, 1.0]}, ["none"], "repeated value 1.0"),  # the same number
+    ({"controller.kp": [0.0, -0.0]}, ["none"], "repeated value -0.0"),
+    ({"environment.segments.1.stiffness": [1.0], "environment.segments.01.stiffness": [2.0]},
+     ["none"], "--grid: environment.segments.01.stiffness: the same field as "
+               "environment.segments.1.stiffness, given twice"),
+    ({"controller": [1, 2]}, ["none"],
+     "--grid: controller: is a table, not a value: grid one of its fields (such as "
+     "controller.type)"),
+    ({"human.setpoint": [{"type": "constant"}]}, ["none"], "human.setpoint: is a table"),
+    ({"environment.segments": [1, 2]}, ["none"],
+     "is a list, not a value: grid one of its fields (such as environment.segments.0.start)"),
+    ({"controller.kp": list(range(1, 501)), "controller.kv": list(range(1, 201))},
+     ["none", "standard"], "--grid: 200000 runs, more than the limit of 100000"),
 ])
 def test_axes_are_checked_against_the_scenario(grid, presets, message):
     base = telepass.load_scenario("paper")
     with pytest.raises(telepass.ScenarioError) as err:
         check_axes(base, grid, presets)
     assert message in str(err.value)
+
+
+def test_an_index_written_with_a_leading_zero_is_the_same_field():
+    base = telepass.load_scenario("paper")
+    check_axes(base, {"environment.segments.01.stiffness": [1.0, 2.0]}, ["none"])  # alone: fine
+    sc = telepass.load_scenario(base, {"environment.segments.01.stiffness": 1.0})
+    assert sc.environment.segments[1].stiffness == 1.0
