@@ -58,13 +58,16 @@ FormatOption = Annotated[list[str] | None, typer.Option(
     "--format", help="Figure format: png (default), svg or pdf (repeatable).")]
 
 
-def _console() -> Console:
-    """stdout console, at least 120 columns wide so tables are not truncated in pipes/logs."""
-    return Console(width=max(Console().width, 120))
+def _console(width: int = 120) -> Console:
+    """stdout console, at least `width` columns wide so tables are not truncated in pipes/logs.
+
+    No emoji codes: a user's `:b:` stays text (markup is turned off where user text is shown).
+    """
+    return Console(width=max(Console().width, width), emoji=False)
 
 
 def _fail(message: str, code: int) -> typer.Exit:
-    Console(stderr=True, highlight=False, soft_wrap=True).print(
+    Console(stderr=True, highlight=False, soft_wrap=True, emoji=False).print(
         f"telepass: error: {message}", markup=False)
     return typer.Exit(code)
 
@@ -155,7 +158,7 @@ def _number(value: float | None, fmt: str) -> str:
 
 
 def _print_runs(name: str, runs: dict[str, dict], directory: Path) -> None:
-    table = Table(title=f"telepass run: {name}", box=box.SIMPLE,
+    table = Table(title=Text(f"telepass run: {name}"), box=box.SIMPLE,
                   caption="per segment (a / b): contact verdict (rebounds), and in free space "
                           "the RMS error of the force felt against lam*F_e and the damper's "
                           "share of that force")
@@ -165,7 +168,7 @@ def _print_runs(name: str, runs: dict[str, dict], directory: Path) -> None:
     for preset, m in runs.items():
         segs = m["segments"]
         table.add_row(
-            preset,
+            Text(preset),
             " / ".join(s["verdict"] + (f" ({s['rebounds']})" if s["rebounds"] else "")
                        for s in segs),
             " / ".join(_number(s["free"]["force_tracking_rms"], ".3f") for s in segs),
@@ -177,9 +180,9 @@ def _print_runs(name: str, runs: dict[str, dict], directory: Path) -> None:
     console = _console()
     needed = Measurement.get(console, console.options.update_width(10_000), table).maximum
     if needed > console.width:  # long labels: widen rather than cut them
-        console = Console(width=needed)
+        console = _console(needed)
     console.print(table)
-    console.print(f"written to {directory}/", highlight=False)
+    console.print(f"written to {directory}/", highlight=False, markup=False)
 
 
 @app.command()
@@ -201,11 +204,12 @@ def reproduce(
     for column in ("figure", "the paper says", "measured", "holds"):
         table.add_column(column)
     for c in claims:
-        table.add_row(c.figure, c.statement, c.value, "yes" if c.holds else "NO")
+        table.add_row(Text(c.figure), Text(c.statement), Text(c.value),
+                      "yes" if c.holds else "NO")
     console = _console()
     console.print(table)
     console.print(f"{sum(c.holds for c in claims)} of {len(claims)} statements hold; "
-                  f"written to {out}/", highlight=False)
+                  f"written to {out}/", highlight=False, markup=False)
 
 
 @app.command()
@@ -283,10 +287,10 @@ def _progress_bar(label: str):
 
     The bar starts at the first call, so input errors found before any run print alone.
     """
-    columns = (TextColumn("{task.description}"), BarColumn(bar_width=24), MofNCompleteColumn(),
-               TextColumn("runs"), _RunsPerSecond(), TimeElapsedColumn(), TextColumn("eta"),
-               TimeRemainingColumn())
-    bar = Progress(*columns, console=Console(stderr=True), transient=False)
+    columns = (TextColumn("{task.description}", markup=False), BarColumn(bar_width=24),
+               MofNCompleteColumn(), TextColumn("runs"), _RunsPerSecond(), TimeElapsedColumn(),
+               TextColumn("eta"), TimeRemainingColumn())
+    bar = Progress(*columns, console=Console(stderr=True, emoji=False), transient=False)
     task: list[TaskID] = []
 
     def update(done: int, total: int) -> None:
@@ -363,7 +367,7 @@ def sweep(
     n = int(ds["diverged"].size)
     diverged = int(ds["diverged"].sum())
     _console().print(f"{n} runs ({executor!r}), {diverged} diverged; written to "
-                     f"{directory}/sweep.nc and sweep.csv", highlight=False)
+                     f"{directory}/sweep.nc and sweep.csv", highlight=False, markup=False)
 
 
 @app.command()
@@ -424,7 +428,7 @@ def complementarity(
         sys.stdout.write(text)
         return
     _console().print(summary, markup=False, highlight=False)
-    _console().print(f"written to {directory}/", highlight=False)
+    _console().print(f"written to {directory}/", highlight=False, markup=False)
 
 
 def main() -> None:

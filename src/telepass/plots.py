@@ -49,9 +49,10 @@ def _legend(ax, **kwargs) -> None:
 
 
 def _title(fig, text: str, fontsize: float = 10) -> None:
-    """Figure title wrapped to the figure's width, so it is never cut."""
+    """Figure title wrapped to the figure's width, so it is never cut; a `$` in it (a
+    scenario's name) is a dollar sign, not mathtext."""
     chars = int(fig.get_figwidth() * 72 / (0.6 * fontsize))
-    fig.suptitle("\n".join(textwrap.wrap(text, chars)), fontsize=fontsize)
+    fig.suptitle("\n".join(textwrap.wrap(text, chars)), fontsize=fontsize, parse_math=False)
 
 
 def _shade_segments(ax, result: Result, label: bool = False) -> None:
