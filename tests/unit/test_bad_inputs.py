@@ -3,11 +3,16 @@ and the problem; exit code 2; no traceback; nothing written. A value telepass ca
 but whose dynamics overflow is no bad input: the run is flagged diverged, the JSON is valid."""
 
 import json
+import os
+import signal
+from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
+from telepass import executors
 from telepass.cli import app
+from telepass.tomltext import MAX_FILE_BYTES
 
 runner = CliRunner()
 PAPER = """
@@ -41,8 +46,22 @@ alpha = 1000.0
 # (file edit (old, new) or None, extra arguments, words the message must contain)
 CASES = [
     (None, ["run", "no/such/file.toml"], "no such file or built-in scenario"),
-    ("DIR", ["run"], "cannot read"),
-    ("BINARY", ["run"], "cannot read"),
+    ("DIR", ["run"], "cannot read: a directory, not a scenario file"),
+    ("BINARY", ["run"], "cannot read: not UTF-8 text"),
+    # Not a regular file, too large, too deep: refused before it can block or eat memory.
+    ("FIFO", ["run"], "cannot read: a FIFO, not a scenario file"),
+    ("DEV_ZERO", ["run"], "cannot read: a character device, not a scenario file"),
+    ("BIG", ["design"], "cannot read: 1048577 bytes is over the 1 MiB limit of a scenario file"),
+    ("DEEP", ["run"], "nested more than 8 tables or arrays deep"),
+    (("[tdpc]", "[tdpc]\nx = [[[[[[[[1]]]]]]]]"), ["run"], "nested more than 8 tables"),
+    (("[tdpc]", "a.b.c.d.e.f.g.h.i.j = 1\n[tdpc]"), ["sweep", "--grid", "controller.kv=1,2"],
+     "nested more than 8 tables"),
+    (None, ["run", "paper", "--set", "controller.kp=" + "[" * 3000 + "]" * 3000],
+     "--set: controller.kp: nested more than 8 tables or arrays deep"),
+    # User text is shown as it is: no markup, no emoji codes.
+    ("MARKUP_PATH", ["run"], "[/x].toml: controller.kpp: unknown key"),
+    (None, ["run", "paper", "--set", "controller.kp[/x][bold]=3"],
+     "--set: controller.kp[/x][bold]: unknown key"),
     (("[master]", "[master"), ["run"], "malformed TOML"),
     (("mass = 0.61", "mas = 0.61"), ["run"], "slave.mas: unknown key (did you mean 'mass'?)"),
     (("[tdpc]", "[tdcp]"), ["run"], "tdcp: unknown key (did you mean 'tdpc'?)"),
@@ -91,6 +110,61 @@ CASES = [
     (None, ["sweep", "paper", "--grid", "tdpc.alpha=0:1:3log"], "a log range needs"),
     (None, ["sweep", "paper", "--grid", "controller.kv=-1,2"], "--grid: controller.kv: Input"),
     (None, ["sweep", "paper", "--grid", "controller.kv=1,2", "--scheduler", "x"], "--scheduler"),
+    # Grid specs, axes and values.
+    (None, ["sweep", "paper", "--grid", "controller.kp=1:2:\u00b2"], "count must be a whole"),
+    (None, ["sweep", "paper", "--grid", "controller.kp=1:2:0"], "count must be a whole number"),
+    (None, ["sweep", "paper", "--grid", "controller.kp=1:2:-3"], "count must be a whole number"),
+    (None, ["sweep", "paper", "--grid", "controller.kp=a:b:c"],
+     "--grid: controller.kp: start and stop must be numbers, got 'a:b:c'"),
+    (None, ["sweep", "paper", "--grid", "controller.kp="], "--grid: controller.kp: empty value"),
+    (None, ["sweep", "paper", "--grid", "controller.kp=1:2:100000000000"],
+     "--grid: controller.kp: 100000000000 runs, more than the limit of 100000"),
+    (None, ["sweep", "paper", "--grid", "controller.kp=1:2:1000", "--grid",
+            "controller.kv=1:2:1000"],
+     "--grid: 1000000 runs, more than the limit of 100000"),
+    (None, ["sweep", "paper", "--grid", "environment.segments.1.stiffness=1,2", "--grid",
+            "environment.segments.01.stiffness=3,4"],
+     "--grid: environment.segments.01.stiffness: the same field as "
+     "environment.segments.1.stiffness, given twice"),
+    (None, ["sweep", "paper", "--grid", "controller.kp=1,2", "--grid", "controller.kp=3"],
+     "--grid: controller.kp: given twice"),
+    (None, ["sweep", "paper", "--grid", "controller.kp=1,1.0"], "controller.kp: repeated value"),
+    (None, ["sweep", "paper", "--grid", "controller.kp=0.0,-0.0"], "repeated value -0.0"),
+    (None, ["sweep", "paper", "--grid", "controller.kp=5:5:3"], "repeated value 5"),
+    (None, ["sweep", "paper", "--grid", "controller=1,2"],
+     "--grid: controller: is a table, not a value"),
+    (None, ["sweep", "paper", "--grid", "human.setpoint=1,2"],
+     "--grid: human.setpoint: is a table, not a value"),
+    (None, ["sweep", "paper", "--grid", 'human.setpoint={type="constant"}'],
+     "--grid: human.setpoint: is a table, not a value"),
+    (None, ["sweep", "paper", "--grid", "environment.segments=1,2"],
+     "--grid: environment.segments: is a list, not a value"),
+    (None, ["complementarity", "paper", "--ke", "1:2:1000", "--mu-lambda", "1:2:1000"],
+     "--ke/--mu-lambda: 1003000 runs, more than the limit of 100000"),
+    # Executors.
+    (None, ["sweep", "paper", "--grid", "controller.kv=1,2", "--scheduler", "udp://x"],
+     "--scheduler: expected tcp://host:port or local:N (got 'udp://x')"),
+    (None, ["sweep", "paper", "--grid", "controller.kv=1,2", "--scheduler", "tcp://h:99999"],
+     "--scheduler: expected tcp://host:port"),
+    (None, ["sweep", "paper", "--grid", "controller.kv=1,2", "--scheduler", "local:0"],
+     "--scheduler: local:N needs a worker count from 1"),
+    (None, ["sweep", "paper", "--grid", "controller.kv=1,2", "--scheduler", "local:\u00b2"],
+     "--scheduler: local:N needs a worker count from 1"),
+    (None, ["complementarity", "paper", "--scheduler", "local:0"], "--scheduler: local:N"),
+    (None, ["sweep", "paper", "--grid", "controller.kv=1,2", "--scheduler", "tcp://127.0.0.1:1"],
+     "--scheduler: cannot reach tcp://127.0.0.1:1: "),
+    # Segments that start at or after the end of the run.
+    (("start = 0.5", "start = 1.0"), ["run"],
+     "environment.segments.1.start: 1 s is not before the end of the run (duration = 1 s)"),
+    (None, ["run", "paper", "--set", "duration=5"],
+     "--set: environment.segments.1.start: 7.8 s is not before the end of the run"),
+    (None, ["sweep", "paper", "--grid", "duration=5,20"],
+     "--grid: environment.segments.1.start: 7.8 s is not before the end of the run"),
+    # A run too large for memory, refused with what it would need before anything is allocated.
+    (None, ["run", "paper", "--set", "duration=1e5"], "scenario 'paper': duration: one run of "
+     "100000001 samples would need 27.2 GiB of memory (limit 2 GiB)"),
+    (None, ["sweep", "paper", "--grid", "duration=20,1e5"], "would need 27.2 GiB of memory"),
+    (None, ["complementarity", "paper", "--set", "duration=1e5"], "would need 27.2 GiB"),
     (None, ["complementarity", "paper", "--ke", "-1,100"], "--ke: values must be numbers > 0"),
     (None, ["complementarity", "paper", "--mu-lambda", "0:1:3"], "--mu-lambda: values must be"),
     # Numbers the build cannot compute with: a reciprocal or a square that overflows to inf.
@@ -110,16 +184,53 @@ CASES = [
     (None, ["sweep", "paper", "--grid", "slave.mass=1e-320,1"], "--grid: slave.mass: is too small"),
     (None, ["complementarity", "paper", "--set", "sample_rate=1e-320"],
      "--set: sample_rate: is too small to compute with"),
+    (None, ["run", "paper", "--set", "human.setpoint.frequency=1e308"],
+     "--set: human.setpoint.frequency: is too large to compute with (2 pi times it overflows"),
+    (None, ["run", "paper", "--set", "controller.kp=1" + "0" * 400],
+     "--set: controller.kp: Input should be a valid number (got 1000000000"),
 ]
 
 
-@pytest.mark.parametrize(("edit", "args", "words"), CASES)
-def test_bad_input(tmp_path, edit, args, words):
+def _special_file(kind: str, tmp_path: Path) -> Path:
+    """The file `kind` names: not a regular file, too large, too deep, or a markup name."""
     path = tmp_path / "scenario.toml"
-    if edit == "DIR":
+    if kind == "DIR":
         path.mkdir()
-    elif edit == "BINARY":
+    elif kind == "BINARY":
         path.write_bytes(b"\xff\xfe\x00name")
+    elif kind == "FIFO":
+        os.mkfifo(path)
+    elif kind == "DEV_ZERO":
+        path = Path("/dev/zero")
+    elif kind == "BIG":
+        path.write_text(PAPER + "#" * (MAX_FILE_BYTES - len(PAPER) + 1))  # one byte too many
+    elif kind == "DEEP":
+        path.write_text("a = " + "[" * 100_000 + "]" * 100_000)
+    elif kind == "MARKUP_PATH":
+        (tmp_path / "d[").mkdir()
+        path = tmp_path / "d[" / "x].toml"
+        path.write_text(PAPER.replace("kp = 4000.0", "kpp = 4000.0"))
+    return path
+
+
+@pytest.fixture
+def deadline():
+    """Fail, rather than hang, if reading a scenario blocks (a FIFO)."""
+    def expired(*_):
+        raise TimeoutError("telepass blocked")
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.alarm(60)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, previous)
+
+
+@pytest.mark.parametrize(("edit", "args", "words"), CASES)
+def test_bad_input(tmp_path, monkeypatch, deadline, edit, args, words):
+    monkeypatch.setattr(executors, "CONNECT_TIMEOUT", "1s")  # the unreachable scheduler
+    path = tmp_path / "scenario.toml"
+    if isinstance(edit, str):
+        path = _special_file(edit, tmp_path)
     elif edit is not None:
         old, new = edit
         assert old in PAPER
@@ -139,8 +250,8 @@ def test_bad_input(tmp_path, edit, args, words):
     assert not out.exists()  # nothing written
 
 
-def test_there_are_at_least_30_cases():
-    assert len(CASES) >= 30
+def test_there_are_at_least_90_cases():
+    assert len(CASES) >= 90
 
 
 def _strict_json(text: str):
