@@ -82,9 +82,9 @@ class DaskExecutor:
                                 f"(got {address!r})")
 
     def __enter__(self) -> DaskExecutor:
-        self._depth += 1
-        if self._depth == 1:
+        if self._depth == 0:
             self._connect()
+        self._depth += 1
         return self
 
     def _connect(self) -> None:
@@ -100,14 +100,19 @@ class DaskExecutor:
                 self._client = Client(self.address, timeout=CONNECT_TIMEOUT)
                 self.workers = sum(self._client.nthreads().values())
         except (OSError, TimeoutError) as exc:
-            self.__exit__(None, None, None)
+            self._close()
             raise ScenarioError("--scheduler", None,
                                 f"cannot reach {self.address}: {exc}") from None
+        except BaseException:
+            self._close()
+            raise
 
     def __exit__(self, *exc: object) -> None:
         self._depth -= 1
-        if self._depth > 0:
-            return
+        if self._depth == 0:
+            self._close()
+
+    def _close(self) -> None:
         if self._client is not None:
             self._client.close()
         if self._cluster is not None:

@@ -119,7 +119,7 @@ def check_axes(base: Scenario, grid: dict[str, list[Any]], presets: list[str]) -
 
 def _leaf_example(key: str, node: Any) -> str:
     """The first value under `node` (a table or list at `key`), as a grid key."""
-    while isinstance(node, dict | list):
+    while isinstance(node, dict | list) and node:
         part, node = next(iter(node.items())) if isinstance(node, dict) else (0, node[0])
         key = f"{key}.{part}"
     return key
