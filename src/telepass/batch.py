@@ -18,6 +18,7 @@ from telepass.kernel import SIGNALS
 from telepass.loop import run_sites
 from telepass.metrics import row_length, summarise, summary_parameters
 from telepass.scenario import Scenario
+from telepass.setpoints import sample_setpoints
 from telepass.simulate import site_inputs
 from telepass.sites import Packet, initial_state, site_from_row, site_row
 from telepass.tdpc import resolve
@@ -27,13 +28,14 @@ N_PRESS_FIELDS = len(PRESS_FIELDS)
 
 
 @njit(cache=True, nogil=True)
-def run_batch(masters, slaves, q0_read, dev, q0, human, sp_tables, sp_index, wall, starts,
-              stiffs, n_segs, noise, received_f, received_b, n_periods, n_sub, summary, rows,
-              n_valid, series):
+def run_batch(masters, slaves, q0_read, dev, q0, human, sp_tables, sp_index, sp_width, wall,
+              starts, stiffs, n_segs, noise, received_f, received_b, n_periods, n_sub, summary,
+              rows, n_valid, series):
     """Run r = 0 .. R-1 with the r-th row of every per-run array; metrics into `rows[r]`.
 
     masters/slaves: `telepass.sites.site_row` rows; q0_read: the sites' initial readings;
-    `sp_tables[sp_index[r]]` is run r's set-point table; segment arrays are padded to the
+    `sp_tables[sp_index[r], :, :sp_width[r]]` is run r's set-point table (width 0: none, the
+    kernel computes the set-point from `human[r]`); segment arrays are padded to the
     longest schedule (`n_segs[r]` entries are used); `noise[r]` is (2, 0) when no run of the
     batch is noisy, else padded with zeros; received_f/received_b: (R, 0) when every run has
     the ideal channel, else (R, samples) (`arange` for an ideal run, which is the same);
@@ -47,15 +49,17 @@ def run_batch(masters, slaves, q0_read, dev, q0, human, sp_tables, sp_index, wal
         seg_starts = starts[r, :n_segs[r]]
         width = min(received_f.shape[1], n + 1)
         qm0, qs0 = q0_read[r, 0], q0_read[r, 1]
-        n_valid[r] = run_sites(site_from_row(masters[r]), site_from_row(slaves[r]),
-                               initial_state(qm0), initial_state(qs0),
-                               Packet(qm0, 0.0, 0.0, 0.0, 0.0, 0.0),
-                               Packet(qs0, 0.0, 0.0, 0.0, 0.0, 0.0), dev[r], q0[r], human[r],
-                               sp_tables[sp_index[r]], wall[r], seg_starts,
-                               stiffs[r, :n_segs[r]], noise[r], received_f[r, :width],
-                               received_b[r, :width], n, n_sub[r], out)
+        sites = (site_from_row(masters[r]), site_from_row(slaves[r]), initial_state(qm0),
+                 initial_state(qs0), Packet(qm0, 0.0, 0.0, 0.0, 0.0, 0.0),
+                 Packet(qs0, 0.0, 0.0, 0.0, 0.0, 0.0), dev[r], q0[r], human[r])
+        rest = (wall[r], seg_starts, stiffs[r, :n_segs[r]], noise[r], received_f[r, :width],
+                received_b[r, :width], n, n_sub[r], out)
+        if sp_width[r] > 0:
+            n_valid[r] = run_sites(*sites, sp_tables[sp_index[r], :, :sp_width[r]], *rest)
+        else:
+            n_valid[r] = run_sites(*sites, None, *rest)
         presses = np.empty(((n + 1) // 2 + 1, N_PRESS_FIELDS))  # press_capacity(n + 1)
-        x_d = sp_tables[sp_index[r]][0, ::2 * n_sub[r]][:n + 1]  # the set-point at samples
+        x_d = sample_setpoints(None, human[r], n + 1, 1, summary[r, 0])  # as run_summary
         summarise(out, n_valid[r], n + 1, seg_starts, summary[r], x_d, rows[r], presses)
         if keep:
             series[r, :, :n_valid[r]] = out[:, :n_valid[r]]
@@ -83,11 +87,13 @@ def run_scenarios(runs: list[tuple[Scenario, str | None]],
     """Simulate each (at least one) (scenario, preset) pair; presets as in `simulate`."""
     inputs = [site_inputs(sc, resolve(sc.tdpc, preset)) for sc, preset in runs]
     R = len(inputs)
-    (masters, slaves, m_state, s_state, _, _, dev, q0, human, sp, wall, starts, stiffs, noise,
-     received_f, received_b, n_periods, n_sub) = zip(*inputs, strict=True)
-    tables: dict[int, int] = {}
-    sp_index = np.array([tables.setdefault(id(t), len(tables)) for t in sp], dtype=np.int64)
-    sp_tables = _stack_padded(list({id(t): t for t in sp}.values()))
+    (masters, slaves, m_state, s_state, _, _, dev, q0, human, sp_table, wall, starts, stiffs,
+     noise, received_f, received_b, n_periods, n_sub) = zip(*inputs, strict=True)
+    present = [t if t is not None else np.zeros((2, 0)) for t in sp_table]
+    tables: dict[int, int] = {}  # each shared table once
+    sp_index = np.array([tables.setdefault(id(t), len(tables)) for t in present], dtype=np.int64)
+    sp_tables = _stack_padded(list({id(t): t for t in present}.values()))
+    sp_width = np.array([t.shape[1] for t in present], dtype=np.int64)
     n_segs = np.array([len(s) for s in starts], dtype=np.int64)
     width = int(n_segs.max())
     pad_starts = _stack_padded(starts, fill=np.inf)  # a start never reached: no segment
@@ -103,7 +109,7 @@ def run_scenarios(runs: list[tuple[Scenario, str | None]],
               np.array([site_row(s) for s in slaves]),
               np.array([[m.q_prev, s.q_prev] for m, s in zip(m_state, s_state, strict=True)]),
               np.array(dev).reshape(R, 4), np.array(q0).reshape(R, 2),
-              np.array(human).reshape(R, 2), sp_tables, sp_index,
+              np.array(human).reshape(R, -1), sp_tables, sp_index, sp_width,
               np.array(wall).reshape(R, 2), pad_starts, pad_stiffs, n_segs, noise_arr,
               _channel_stack(received_f, n_periods_arr), _channel_stack(received_b, n_periods_arr),
               n_periods_arr, np.array(n_sub, dtype=np.int64), summary, rows, n_valid, series)

@@ -41,6 +41,7 @@ from telepass.kernel import (
     _port_forces,
     _rk4_period,
 )
+from telepass.setpoints import setpoint_stage
 from telepass.sites import Packet, command, sense
 
 
@@ -79,7 +80,8 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, dev, q0, hu
     m_initial/s_initial: the packet each site holds of the other before the first arrives
     (master's packet as seen by the slave, and the slave's as seen by the master);
     received_f/received_b: the channel's tables (`telepass.channel`), or empty for the
-    ideal channel. The plant arguments are those of `telepass.kernel.run_kernel`.
+    ideal channel. The plant arguments are those of `telepass.kernel.run_kernel` (`sp` the
+    set-point table, or None to compute the set-point from `human`).
     Returns the number of valid samples (less than n_periods+1 when the run diverged).
     """
     T = 1.0 / master.sample_rate
@@ -91,6 +93,8 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, dev, q0, hu
     packets_s = np.zeros((0 if ideal else n_periods + 1, 6))
     held_m, held_s = -1, -1  # index of the packet each site holds of the other
     noisy = noise.shape[1] > 0
+    rate = master.sample_rate
+    x_d, xdot_d = setpoint_stage(sp, human, 0, n_sub, rate)
     for k in range(n_periods + 1):
         t = k / master.sample_rate
         q_m, v_m, q_s, v_s = x[0], x[1], x[2], x[3]
@@ -98,9 +102,8 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, dev, q0, hu
                 and math.isfinite(v_s)) or max(abs(q_m), abs(q_s), abs(v_m),
                                                abs(v_s)) > DIVERGENCE_LIMIT:
             return k
-        i_sp = k * 2 * n_sub
-        F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, human, wall, starts, stiffs,
-                                sp[0, i_sp], sp[1, i_sp])
+        F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, human, wall, starts, stiffs, x_d,
+                                xdot_d)
         own_m = sense(master, m_state, q_m, v_m, F_h, noise[0, k] if noisy else 0.0)
         own_s = sense(slave, s_state, q_s, v_s, F_e, noise[1, k] if noisy else 0.0)
         if ideal:
@@ -130,6 +133,6 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, dev, q0, hu
         out[W_H, k] = x[6]
         out[W_E, k] = x[7]
         if k < n_periods:
-            _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp, m_state.F_held,
-                        s_state.F_held)
+            x_d, xdot_d = _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp, rate,
+                                      x_d, xdot_d, m_state.F_held, s_state.F_held)
     return n_periods + 1

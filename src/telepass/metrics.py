@@ -245,10 +245,12 @@ def _press_dict(p: np.ndarray, sample_rate: float, flags: list[str]) -> dict[str
 
 
 def setpoint_at_samples(scenario: Scenario, n_samples: int) -> np.ndarray:
-    """The operator's set-point x_d at samples k = 0 .. n_samples - 1."""
-    from telepass.models import setpoint
+    """The operator's set-point x_d at samples k = 0 .. n_samples - 1 (as the batch has it)."""
+    from telepass.setpoints import sample_setpoints, setpoint_parameters
 
-    return setpoint(scenario.human.setpoint, np.arange(n_samples) / scenario.sample_rate)[0]
+    h = scenario.human
+    human = np.concatenate([[h.stiffness, h.damping], setpoint_parameters(h.setpoint)])
+    return sample_setpoints(None, human, n_samples, 1, float(scenario.sample_rate))
 
 
 def run_summary(scenario: Scenario, out: np.ndarray, n_valid: int

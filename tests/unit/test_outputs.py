@@ -19,7 +19,7 @@ from telepass.outlock import LOCK
 from telepass.outputs import RECORD, OutputDir
 
 runner = CliRunner()
-SHORT = ["--set", "duration=0.5", "--tdpc", "none"]
+SHORT = ["--set", "duration=0.5", "--set", "environment.segments.1.start=0.25", "--tdpc", "none"]
 
 
 def test_run_refuses_a_file_it_did_not_write_and_changes_nothing(tmp_path):
@@ -85,7 +85,7 @@ def _record(directory):
 
 def test_a_rerun_removes_its_stale_outputs_and_keeps_other_commands_and_foreign_files(tmp_path):
     (tmp_path / "notes.txt").write_text("keep\n")
-    two = ["run", "paper", "--set", "duration=0.5", "--tdpc", "none", "--tdpc", "standard",
+    two = ["run", "paper", *SHORT[:4], "--tdpc", "none", "--tdpc", "standard",
            "--out", str(tmp_path)]
     assert runner.invoke(app, two).exit_code == 0
     assert runner.invoke(app, ["design", "paper", "--out", str(tmp_path)]).exit_code == 0
@@ -181,9 +181,10 @@ def test_long_names_are_cut_and_kept_apart_by_a_hash():
 @pytest.mark.parametrize(("args", "prefix"), [
     (["run", "paper", *SHORT], ""),
     (["sweep", "paper", "--grid", "controller.kv=60,80", "--tdpc", "none",
-      "--set", "duration=0.5"], "sweep-"),
+      "--set", "duration=0.5", "--set", "environment.segments.1.start=0.25"], "sweep-"),
     (["complementarity", "paper", "--ke", "300,3000", "--mu-lambda", "0.2,2",
-      "--set", "duration=2"], "complementarity-")])
+      "--set", "duration=2", "--set", "environment.segments.1.start=1.0"],
+     "complementarity-")])
 def test_default_directories_stay_under_telepass_out_whatever_the_name(tmp_path, monkeypatch,
                                                                        args, prefix):
     work = tmp_path / "work"

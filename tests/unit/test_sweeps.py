@@ -143,7 +143,7 @@ def test_files_telepass_did_not_write_are_not_overwritten(short, tmp_path):
 
 def test_keep_timeseries_refuses_a_swept_duration(short):
     with pytest.raises(telepass.ScenarioError, match="--keep-timeseries"):
-        telepass.sweep(short, {"duration": [1.0, 2.0]}, ["none"], keep_timeseries=True)
+        telepass.sweep(short, {"duration": [5.0, 6.0]}, ["none"], keep_timeseries=True)
 
 
 def test_channel_keys_sweep_and_each_point_equals_simulate(short):
@@ -172,7 +172,7 @@ TINY = {"controller.kp": [4000.0, 1e6]}  # x PRESETS: 4 points, one a chunk
 
 @pytest.fixture(scope="module")
 def tiny():
-    return telepass.load_scenario("paper", ["duration=2"])
+    return telepass.load_scenario("paper", ["duration=2", "environment.segments.1.start=1.0"])
 
 
 @pytest.fixture(scope="module")
