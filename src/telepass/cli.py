@@ -230,7 +230,7 @@ def design(
         sc = load_scenario(scenario, set_ or [])
         names = [f"design-{kind}.{ext}" for kind in ("bound", "re-zin", "eta") for ext in formats]
         target = OutputDir(out, "design").claim(names) if out is not None else None
-        report = design_report(sc, ke_max)
+        report = design_report(sc, ke_max, ke_max_source="--ke-max")
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
     if target is not None:
@@ -252,17 +252,20 @@ def design(
 
 
 def _print_design(name: str, r: dict, out: Path | None) -> None:
+    from telepass.analysis.domain import MAX_MU_LAMBDA  # null: every mu*lam up to this passes
+
     be, ab = r["bounded_environment"], r["absolute_stability"]
     guaranteed = be["guaranteed_ke_max"]
-    as_max = "none" if ab["mu_lambda_max"] is None else f"{ab['mu_lambda_max']:.4f}"
-    bep_max = "unbounded" if be["mu_lambda_max"] is None else f"{be['mu_lambda_max']:.4f}"
+    as_max, bep_max = ("> " + format(MAX_MU_LAMBDA, "g") if x is None else format(x, ".4g")
+                       for x in (ab["mu_lambda_max"], be["mu_lambda_max"]))
     lines = [
         f"telepass design: {name}   (mu*lam = {r['mu_lambda']:.4g})",
         f"  two-port passive (Raisbeck):        {'yes' if r['two_port_passive'] else 'no'}",
         f"  absolutely stable (Llewellyn):      {'yes' if ab['stable'] else 'no'}"
         f"   largest mu*lam {as_max}",
-        f"  BEP, springs up to {be['ke_max']:g} N/m:  "
-        f"{'passive' if be['passive'] else 'not passive'}   largest mu*lam {bep_max}",
+        ("  BEP, free space (no wall):          " if be["ke_max"] == 0 else
+         f"  BEP, springs up to {be['ke_max']:g} N/m:  ")
+        + f"{'passive' if be['passive'] else 'not passive'}   largest mu*lam {bep_max}",
         "  this mu*lam is guaranteed for walls up to "
         + ("every stiffness" if guaranteed is None else f"{guaranteed:.4g} N/m"),
     ]

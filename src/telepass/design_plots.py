@@ -17,13 +17,16 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
                    n: int | None = None):
     """mu*lam bound against K_e_max (BEP), the AS line and the scenario's mu*lam (Fig. 1).
 
-    `n` stiffnesses, log-spaced over K_e_max / 50 .. 50 K_e_max (default: 400 with the closed
-    form, 24 numeric searches otherwise).
+    `n` stiffnesses, log-spaced over K_e_max / 50 .. 50 K_e_max (without a wall, K_e_max = 0:
+    about the guaranteed stiffness; default: 400 with the closed form, 24 numeric searches
+    otherwise).
     """
     plt = _pyplot()
     closed = has_closed_form(scenario)
-    ke_max = report["bounded_environment"]["ke_max"]
-    ks = np.geomspace(ke_max / 50, ke_max * 50, n or (400 if closed else 24))
+    be = report["bounded_environment"]
+    # centred on K_e_max; without a wall (0) on the guaranteed stiffness, or Kp
+    centre = be["ke_max"] or be["guaranteed_ke_max"] or scenario.controller.kp or 1000.0
+    ks = np.geomspace(centre / 50, centre * 50, n or (400 if closed else 24))
     bounds = bep_limit_curve(scenario, ks)
     ml = report["mu_lambda"]
     fig, ax = plt.subplots(figsize=(9.5, 4.5), constrained_layout=True)

@@ -33,7 +33,7 @@ def test_design_ke_max_500():
     assert r["bounded_environment"]["passive"] is True
 
 
-@pytest.mark.parametrize("args", [["--ke-max", "0"], ["--ke-max", "-3"],
+@pytest.mark.parametrize("args", [["--ke-max", "nan"], ["--ke-max", "-3"],
                                   ["--set", "controller.kv=x"]])
 def test_design_bad_input(args):
     proc = subprocess.run([sys.executable, "-m", "telepass", "design", *args],

@@ -2,26 +2,26 @@
 
 Every criterion is a minimum over frequency (and, for BEP, over the environment class). A grid
 alone can miss a narrow resonance, so the minimum is refined around each local grid minimum
-with a bounded scalar (or simplex) minimiser.
+with a bounded scalar minimiser; over the environment class the BEP minimum is exact.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
 
+from telepass.analysis.scalar import minimize_bounded
 from telepass.analysis.twoport import (
     Chain,
-    environment_impedance,
     hybrid,
-    input_impedance,
     terminated_poles,
 )
 
 N_OMEGA = 400  # grid points over the frequency band
-N_STIFFNESS = 48  # grid points over the environment class
+BEP_PER_DECADE = 40  # grid points per decade of frequency of the BEP search
+BEP_REFINE = 16  # local grid minima refined by the BEP search
 POLE_TOL = 1e-9  # a pole with Re s > POLE_TOL * |s| (+ POLE_TOL) is in the right half-plane
 N_REFINE = 4  # local grid minima refined
 
@@ -52,26 +52,27 @@ def _local_minima(values: np.ndarray, count: int) -> np.ndarray:
     return idx[np.argsort(values[idx])][:count]
 
 
-def refined_minimum(fun, x: np.ndarray, refine: bool = True) -> tuple[float, float]:
-    """(min, argmin) of a vectorised `fun` over [x[0], x[-1]]: grid, then bounded refinement."""
+def refined_minimum(fun, x: np.ndarray, refine: bool = True,
+                    count: int = N_REFINE) -> tuple[float, float]:
+    """(min, argmin) of a vectorised `fun` over [x[0], x[-1]]: grid, then bounded refinement
+    around the `count` lowest local minima."""
     values = fun(x)
     best_i = int(np.argmin(values))
     best = (float(values[best_i]), float(x[best_i]))
     if not refine:
         return best
-    for i in _local_minima(values, N_REFINE):
+    for i in _local_minima(values, count):
         lo, hi = x[max(i - 1, 0)], x[min(i + 1, len(x) - 1)]
-        res = scipy.optimize.minimize_scalar(lambda v: float(fun(np.array([v]))[0]),
-                                             bounds=(lo, hi), method="bounded",
-                                             options={"xatol": 1e-10 * max(1.0, abs(lo))})
-        if res.fun < best[0]:
-            best = (float(res.fun), float(res.x))
+        x_min, f_min = minimize_bounded(lambda v: float(fun(np.array([v]))[0]), lo, hi,
+                                        xatol=1e-13 * max(1.0, abs(lo)))
+        if f_min < best[0]:
+            best = (float(f_min), float(x_min))
     return best
 
 
 def rhp_poles(chain: Chain, K_e: float = 0.0, B_e: float = 0.0) -> np.ndarray:
     poles = terminated_poles(chain, K_e, B_e)
-    return poles[poles.real > POLE_TOL * (1.0 + np.abs(poles))]
+    return poles[in_rhp(poles)]
 
 
 def raisbeck(chain: Chain, refine: bool = True) -> Verdict:
@@ -123,104 +124,141 @@ def llewellyn(chain: Chain, refine: bool = True) -> Verdict:
     return Verdict(margin >= 0.0 and rhp_poles(chain).size == 0, margin, 10.0**x)
 
 
-def _row_minima(chain, log_k, log_w, grid, B_e, iterations: int = 45):
-    """Per stiffness row, the frequency minimum refined by a vectorised golden-section search
-    between the neighbours of the row's grid minimum (a narrow resonance between grid points
-    still pulls the nearest grid point down, so its basin is bracketed)."""
-    j = np.argmin(grid, axis=1)
-    a = log_w[np.maximum(j - 1, 0)]
-    b = log_w[np.minimum(j + 1, len(log_w) - 1)]
-    k = 10.0 ** log_k
+def bep_frequencies(chain: Chain, ke_max: float) -> np.ndarray:
+    """Log grid (rad/s) of the BEP search: the chain's own band, and up to three decades above
+    the contact resonance sqrt((K + K_e_max) / M_s), capped three decades above the band.
 
-    def f(x):
-        w = 10.0 ** x
-        return input_impedance(hybrid(chain, w), environment_impedance(w, k, B_e)).real
-
-    r = (np.sqrt(5.0) - 1.0) / 2.0
-    c, d = b - r * (b - a), a + r * (b - a)
-    fc, fd = f(c), f(d)
-    for _ in range(iterations):  # one new evaluation per row and iteration
-        left = fc < fd
-        b = np.where(left, d, b)
-        a = np.where(left, a, c)
-        new = np.where(left, b - r * (b - a), a + r * (b - a))
-        f_new = f(new)
-        c, d = np.where(left, new, d), np.where(left, c, new)
-        fc, fd = np.where(left, f_new, fd), np.where(left, fc, f_new)
-    x = np.where(fc < fd, c, d)
-    values = np.minimum(np.minimum(fc, fd), grid.min(axis=1))
-    x = np.where(grid.min(axis=1) <= np.minimum(fc, fd), log_w[j], x)
-    return values, x
+    Beyond that cap the walls are so stiff that the worst Re Z_in has reached its rigid-wall
+    limit. Points sit at fixed multiples 10^(i/BEP_PER_DECADE), so the grid of a larger
+    K_e_max holds every point of a smaller one (verdicts are monotone in K_e_max).
+    """
+    band = omega_grid(chain, n=2)
+    lo, hi = np.log10(band[0]), np.log10(band[-1])
+    g = np.abs(chain.G)
+    with np.errstate(over="ignore"):
+        contact = 0.5 * np.log10((g[1, 1] + g[0, 1] + ke_max) / chain.M_s) + 3.0
+    hi = max(hi, min(contact, hi + 3.0))
+    return 10.0 ** (np.arange(np.ceil(lo * BEP_PER_DECADE), np.floor(hi * BEP_PER_DECADE) + 1)
+                    / BEP_PER_DECADE)
 
 
-def _polish(re_zin, best, k_bounds, log_w_grid, rounds: int = 2):
-    """Alternate a robust frequency minimum (grid + refinement, at fixed K_e) with a bounded
-    1-D minimisation in log K_e (at fixed w) from the best point. A lightly damped resonance
-    is a narrow diagonal valley in (K_e, w) that a 2-D simplex alone can miss."""
-    value, w, k, B_e = best
-    lk, lw = np.log10(k), np.log10(w)
-    for _ in range(rounds):
-        vw, xw = refined_minimum(lambda x, lk=lk: re_zin(lk, x), log_w_grid)
-        if vw < value:
-            value, lw = vw, xw
-        rk = scipy.optimize.minimize_scalar(
-            lambda x, lw=lw: float(re_zin(x, np.array([lw]))[0]), method="bounded",
-            bounds=(max(lk - 1, k_bounds[0]), min(lk + 1, k_bounds[1])),
-            options={"xatol": 1e-9})
-        if rk.fun < value:
-            value, lk = float(rk.fun), float(rk.x)
-    return (value, float(10.0**lw), float(10.0**lk), B_e)
+def wall_minimum(h: np.ndarray, omega: np.ndarray, ke_max: float,
+                 B_e: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Per frequency, the exact minimum of Re Z_in(jw) over the walls 0 <= K_e <= ke_max (with
+    damping B_e), and the K_e where it is reached.
+
+    Z_e = B_e + K_e / (jw); with x = K_e / w = c s / (1 - s), c = 1 / |h22|, Z_in is a Moebius
+    function of s in [0, S], S = X / (c + X), X = ke_max / w (S = 1: a rigid wall), so
+    Re Z_in = N(s) / Q(s) with real quadratics N, Q. Its minimum is at s = 0, s = S or a root
+    of N'Q - NQ' (a quadratic) inside: no grid over K_e, no resonance too narrow to find, and a
+    larger ke_max can only lower it.
+    """
+    w = np.asarray(omega, dtype=float)
+    h11, h12, h21, h22 = h[:, 0, 0], h[:, 0, 1], h[:, 1, 0], h[:, 1, 1]
+    P = h12 * h21
+    with np.errstate(all="ignore"):
+        c = np.clip(1.0 / np.abs(h22), 1e-300, 1e300)
+        X = ke_max / w
+        S = np.where(X > 0, 1.0 / (1.0 + c / X), 0.0)
+        # Z_in(s) = (A s + B) / (C s + D)
+        e0, e1 = B_e, -B_e - 1j * c
+        D = 1.0 + h22 * B_e
+        C = -D - 1j * c * h22
+        A, B = h11 * C - P * e1, h11 * D - P * e0
+        # scaling (A, B) and (C, D) apart moves no root of N'Q - NQ', and keeps the products
+        # below finite
+        num, den = np.maximum(np.abs(A), np.abs(B)), np.maximum(np.abs(C), np.abs(D))
+        A, B, C, D = A / num, B / num, C / den, D / den
+        p2, p1, p0 = (A * np.conj(C)).real, (A * np.conj(D) + B * np.conj(C)).real, (
+            B * np.conj(D)).real
+        q2, q1, q0 = np.abs(C) ** 2, 2.0 * (C * np.conj(D)).real, np.abs(D) ** 2
+        roots = _real_roots(p2 * q1 - p1 * q2, 2.0 * (p2 * q0 - p0 * q2), p1 * q0 - p0 * q1)
+        candidates = np.stack([np.zeros_like(S), S, *roots])  # (4, n)
+        inside = (candidates >= 0.0) & (candidates <= S)
+        values = np.where(inside, _re_zin(h11, P, h22, c, B_e, candidates), np.inf)
+    best = np.argmin(values, axis=0)
+    cols = np.arange(len(w))
+    s = candidates[best, cols]
+    with np.errstate(all="ignore"):
+        k = np.where(s < 1.0, w * c * s / (1.0 - s), np.inf)
+    return values[best, cols], np.minimum(k, ke_max)
+
+
+def _real_roots(a, b, c):
+    """Both real roots of a s^2 + b s + c = 0, elementwise (NaN where there is none)."""
+    disc = b * b - 4.0 * a * c
+    sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+    q = -0.5 * (b + np.copysign(sq, b))  # no cancellation
+    linear = a == 0
+    r1 = np.where(linear, -c / b, q / a)
+    r2 = np.where(linear, np.nan, c / q)
+    return r1, r2
+
+
+def _re_zin(h11, P, h22, c, B_e, s):
+    """Re Z_in at the points s (rows) of `wall_minimum`'s parametrisation; a pole: -inf."""
+    near = s < 0.5  # Z_e = B_e - j c s / (1 - s) is finite; else use Y_e = 1 / Z_e
+    Z_e = B_e - 1j * c * s / (1.0 - np.where(near, s, 0.0))
+    Y_e = (1.0 - s) / (B_e * (1.0 - s) - 1j * c * np.where(near, 1.0, s))
+    den = np.where(near, 1.0 + h22 * Z_e, h22 + Y_e)
+    num = np.where(near, P * Z_e, P)
+    z = (h11 - num / den).real
+    return np.where((den == 0) | np.isnan(z), -np.inf, z)
 
 
 def bep(chain: Chain, ke_max: float, be_range: tuple[float, float] = (0.0, 0.0),
         refine: bool = True) -> Verdict:
     """Bounded Environment Passivity: Z_in positive real for every wall 0 <= K_e <= ke_max
-    (and B_e in `be_range`): no RHP poles and Re Z_in(jw) >= 0 for all w.
+    (and B_e at the ends of `be_range`): no RHP poles and Re Z_in(jw) >= 0 for all w.
 
-    Margin: min Re Z_in over the class and frequency (Ns/m); the search is a grid over
-    (log K_e, log w) and B_e at its bounds, refined with a bounded simplex from the lowest
-    local grid minima. K_e = 0 (free space) is included.
+    Margin: min Re Z_in over the class and frequency (Ns/m). At each frequency the minimum over
+    K_e is exact (`wall_minimum`); over frequency it is a fixed log grid joined with the
+    resonances of the walls checked for poles (`wall_stiffnesses`), refined around every local
+    minimum. ke_max = 0 is free space; ke_max = inf a rigid wall.
     """
-    omegas = omega_grid(chain, ke_max)
-    log_w = np.log10(omegas)
-    log_k = np.log10(np.geomspace(ke_max * 1e-9, ke_max, N_STIFFNESS))
-    best = (np.inf, 0.0, 0.0, 0.0)
-    h = hybrid(chain, omegas)  # the open two-port does not depend on the wall
-    for B_e in sorted(set(be_range)):
-        def re_zin(lk, lw, B_e=B_e):
-            h = hybrid(chain, 10.0 ** lw)
-            return input_impedance(h, environment_impedance(10.0 ** lw, 10.0 ** lk, B_e)).real
+    dampers = sorted(set(be_range))
+    poles = np.concatenate([terminated_poles(chain, k, b)
+                            for k in wall_stiffnesses(chain, ke_max) for b in dampers])
+    log_w = with_resonances(np.log10(bep_frequencies(chain, ke_max)), poles)
 
-        free = input_impedance(h, environment_impedance(omegas, 0.0, B_e)).real
-        i0 = int(np.argmin(free))
-        if free[i0] < best[0]:
-            best = (float(free[i0]), float(omegas[i0]), 0.0, B_e)
-        Z_e = environment_impedance(omegas[None, :], 10.0 ** log_k[:, None], B_e)
-        grid = input_impedance(h[None, ...], Z_e).real  # (n_K, n_omega)
-        if refine:
-            row_val, row_lw = _row_minima(chain, log_k, log_w, grid, B_e)
-            i = int(np.argmin(row_val))
-            if row_val[i] < best[0]:
-                best = (float(row_val[i]), float(10.0 ** row_lw[i]), float(10.0 ** log_k[i]),
-                        B_e)
-        order = np.argsort(grid, axis=None)[: N_REFINE if refine else 1]
-        for flat in order:
-            i, j = np.unravel_index(flat, grid.shape)
-            cand = (float(grid[i, j]), float(omegas[j]), float(10.0 ** log_k[i]), B_e)
-            if refine:
-                box = [(log_k[max(i - 1, 0)], log_k[min(i + 1, len(log_k) - 1)]),
-                       (log_w[max(j - 1, 0)], log_w[min(j + 1, len(log_w) - 1)])]
-                res = scipy.optimize.minimize(
-                    lambda x, f=re_zin: float(f(x[0], np.array([x[1]]))[0]),
-                    x0=[log_k[i], log_w[j]], method="Nelder-Mead", bounds=box,
-                    options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 400})
-                if res.fun < cand[0]:
-                    cand = (float(res.fun), float(10.0 ** res.x[1]), float(10.0 ** res.x[0]),
-                            B_e)
-            if cand[0] < best[0]:
-                best = cand
-        if refine and best[3] == B_e and best[2] > 0:
-            best = _polish(re_zin, best, log_k[[0, -1]], log_w)
-    stable = all(rhp_poles(chain, k, b).size == 0
-                 for k in (0.0, best[2], ke_max) for b in sorted(set(be_range)))
-    return Verdict(best[0] >= 0.0 and stable, best[0], best[1], best[2])
+    def margin(lw):
+        w = 10.0 ** np.asarray(lw, dtype=float)
+        h = hybrid(chain, w)
+        return np.min([wall_minimum(h, w, ke_max, b)[0] for b in dampers], axis=0)
+
+    value, x = refined_minimum(margin, log_w, refine, count=BEP_REFINE)
+    w = np.array([10.0 ** x])
+    h = hybrid(chain, w)
+    worst = min((wall_minimum(h, w, ke_max, b) for b in dampers), key=lambda r: r[0][0])
+    k_worst = float(worst[1][0])
+    if math.isfinite(k_worst):
+        poles = np.concatenate([poles, *(terminated_poles(chain, k_worst, b) for b in dampers)])
+    return Verdict(value >= 0.0 and not in_rhp(poles).any(), value, float(w[0]), k_worst)
+
+
+def in_rhp(poles: np.ndarray) -> np.ndarray:
+    """Which of `poles` lie in the right half-plane (beyond the POLE_TOL tolerance)."""
+    return poles.real > POLE_TOL * (1.0 + np.abs(poles))
+
+
+def wall_stiffnesses(chain: Chain, ke_max: float) -> list[float]:
+    """Walls whose poles BEP checks: 0, ke_max and every power of ten below it, all at most
+    the stiffness that resonates at the grid's top frequency (the rigid-wall limit)."""
+    top = chain.M_s * bep_frequencies(chain, np.inf)[-1] ** 2
+    cap = min(ke_max, top)
+    decades = 10.0 ** np.arange(np.floor(np.log10(top)) - 18, np.log10(top) + 1)
+    return [0.0, *(k for k in decades if k < cap), *([cap] if cap > 0 else [])]
+
+
+def with_resonances(log_w: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    """`log_w` joined with each lightly damped pole's frequency |Im p| and the points
+    |Im p| -+ |Re p| about it, so a dip narrower than the grid is bracketed."""
+    p = poles[np.abs(poles.imag) > np.abs(poles.real)]
+    centre, half = np.abs(p.imag), np.abs(p.real)
+    points = np.concatenate([centre, centre - half, centre + half])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        extra = np.log10(points[points > 0])
+    extra = extra[(extra > log_w[0]) & (extra < log_w[-1])]
+    x = np.unique(np.concatenate([log_w, extra]))
+    # nearly equal points would make a refinement bracket one-sided
+    return x[np.concatenate([[True], np.diff(x) > 1e-13])]

@@ -1,26 +1,29 @@
 """Design questions: how large may mu*lam be, and for which walls is a design guaranteed?
 
-Each answer is a root of a criterion's margin (brentq on a bracket found by doubling), so the
-numeric bounds can be checked against the closed forms of eq. (5) and eq. (6).
+Each answer is a root of a criterion's margin (brentq on a bracket found by stepping in
+log10), so the numeric bounds can be checked against the closed forms of eq. (5) and eq. (6).
+A chain the analysis cannot compute with is refused first (`telepass.analysis.domain`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+import numbers
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
-import scipy.optimize
 
 from telepass.analysis.bounds import bep_bound
 from telepass.analysis.criteria import Verdict, bep, llewellyn, raisbeck
+from telepass.analysis.domain import check_analysable
+from telepass.analysis.scalar import brentq
 from telepass.analysis.twoport import Chain
 from telepass.errors import ScenarioError
 from telepass.scenario import Scenario
 
-RTOL = 1e-9
-HUGE_STIFFNESS = 1e12  # N/m: a design passing here is taken as guaranteed for every stiffness
+RTOL = 1e-9  # relative accuracy of every bound
+Overrides = Sequence[str] | Mapping[str, Any] | None
 
 
 def chain_with_mu_lambda(scenario: Scenario, mu_lambda: float) -> Chain:
@@ -32,76 +35,107 @@ def chain_with_mu_lambda(scenario: Scenario, mu_lambda: float) -> Chain:
 
 def _signed(verdict: Verdict) -> float:
     """Margin that is negative whenever the verdict fails (RHP poles included)."""
+    if math.isnan(verdict.margin):  # check_analysable keeps this from happening
+        raise FloatingPointError("a frequency-domain margin is NaN")
     return verdict.margin if verdict.holds else min(verdict.margin, -1e-300)
 
 
-def largest_passing(margin: Callable[[float], float], start: float, log: bool = False,
+def largest_passing(margin: Callable[[float], float], start: float, floor: float = 1e-300,
                     limit: float = 1e12) -> float | None:
-    """Largest x > 0 with margin(x) >= 0, for a margin that decreases through zero once.
+    """Largest x in [floor, limit] with margin(x) >= 0, for a margin that passes below some x
+    and fails above it. None: margin(limit) still passes; 0.0: margin(floor) already fails.
 
-    None when margin(limit) still passes. With `log`, the search runs in log10(x).
+    The search runs in log10(x): from `start` in steps of 1, 2, 4, ... decades until the sign
+    changes, then brentq between the last two points.
     """
-    f = (lambda y: margin(10.0**y)) if log else margin
-    to_x = (lambda y: 10.0**y) if log else (lambda y: y)
-    lo = math.log10(start) if log else start
-    step = 1.0 if log else start
-    if f(lo) < 0:
-        while f(lo) < 0:
-            lo = lo - step if log else lo / 2
-            if (log and lo < -12) or (not log and lo < start * 1e-12):
-                return 0.0
-        hi = lo + step if log else lo * 2
+    def f(y: float) -> float:
+        return margin(10.0**y)
+
+    y, step = math.log10(start), 1.0
+    bottom, top = math.log10(floor), math.log10(limit)
+    if f(y) >= 0:
+        lo = y
+        while True:
+            hi = min(lo + step, top)
+            if f(hi) < 0:
+                break
+            if hi >= top:
+                return None
+            lo, step = hi, 2 * step
     else:
-        hi = lo
-        while f(hi) >= 0:
-            lo, hi = hi, (hi + step if log else hi * 2)
-            if to_x(hi) > limit:
-                return None if f(math.log10(limit) if log else limit) >= 0 else _root(
-                    f, lo, math.log10(limit) if log else limit, to_x)
-    return _root(f, lo, hi, to_x)
-
-
-def _root(f, lo: float, hi: float, to_x) -> float:
-    y = scipy.optimize.brentq(f, lo, hi, xtol=RTOL * max(abs(lo), 1e-12), rtol=RTOL)
-    return float(to_x(y))
+        hi = y
+        while True:
+            lo = max(hi - step, bottom)
+            if f(lo) >= 0:
+                break
+            if lo <= bottom:
+                return 0.0
+            hi, step = lo, 2 * step
+    root = brentq(f, lo, hi, xtol=RTOL / math.log(10.0), rtol=1e-15)
+    return float(10.0**root)
 
 
 def absolute_stability_limit(scenario: Scenario) -> float | None:
     """Largest mu*lam for Llewellyn's absolute stability (numeric; eq. 5 for P-F)."""
+    check_analysable(scenario)
     return largest_passing(lambda x: _signed(llewellyn(chain_with_mu_lambda(scenario, x))), 0.1)
 
 
 def bep_limit(scenario: Scenario, ke_max: float) -> float | None:
     """Largest mu*lam for BEP with springs 0 <= K_e <= ke_max (numeric; eq. 6 for P-F)."""
+    check_analysable(scenario)
     return largest_passing(
         lambda x: _signed(bep(chain_with_mu_lambda(scenario, x), ke_max)), 0.1)
 
 
 def bep_guaranteed_ke_max(scenario: Scenario) -> float | None:
     """Largest K_e_max for which the scenario's mu*lam is BEP-guaranteed; None: every one."""
+    check_analysable(scenario)
     chain = Chain.from_scenario(scenario)
-    return largest_passing(lambda k: _signed(bep(chain, k)), 100.0, log=True,
-                           limit=HUGE_STIFFNESS)
+    if bep(chain, math.inf).holds:  # a rigid wall passes: so does every spring
+        return None
+    return largest_passing(lambda k: _signed(bep(chain, k)), 100.0, limit=1e308)
 
 
-def design_report(scenario: Scenario, ke_max: float | None = None) -> dict[str, Any]:
-    """The `telepass design --json` answer (see the README)."""
+def design_report(scenario: Scenario | str, ke_max: float | None = None,
+                  overrides: Overrides = None, ke_max_source: str = "ke_max") -> dict[str, Any]:
+    """The frequency-domain design answer of `scenario` (a Scenario, a built-in name or a TOML
+    path, with `overrides` as for `load_scenario`): the `telepass design --json` payload.
+
+    `ke_max` (N/m, >= 0) bounds the springs of Bounded Environment Passivity; default: the
+    stiffest segment, 0 (free space) for a scenario without a wall. Errors are ScenarioError,
+    `ke_max`'s naming `ke_max_source`.
+    """
+    from telepass.loading import load_scenario
+
+    scenario = load_scenario(scenario, overrides)
     if ke_max is None:
         ke_max = max(seg.stiffness for seg in scenario.environment.segments)
-    if not (ke_max > 0 and math.isfinite(ke_max)):
-        raise ScenarioError("--ke-max", None, f"must be a finite stiffness > 0 (got {ke_max})")
+    if isinstance(ke_max, bool) or not isinstance(ke_max, numbers.Real):
+        raise TypeError(f"ke_max must be a number of N/m, not {type(ke_max).__name__}")
+    if not (ke_max >= 0 and math.isfinite(ke_max)):
+        raise ScenarioError(ke_max_source, None,
+                            f"must be a finite stiffness >= 0 N/m (got {ke_max})")
+    ke_max = float(ke_max)
+    check_analysable(scenario)
     c = scenario.controller
-    mu_lambda = c.position_scale * c.force_scale
     chain = Chain.from_scenario(scenario)
-    as_max = absolute_stability_limit(scenario)
-    bep_max = bep_limit(scenario, ke_max)
+    try:
+        verdicts = (raisbeck(chain), llewellyn(chain), bep(chain, ke_max))
+        for verdict in verdicts:
+            _signed(verdict)
+        as_max = absolute_stability_limit(scenario)
+        bep_max = bep_limit(scenario, ke_max)
+        guaranteed = bep_guaranteed_ke_max(scenario)
+    except FloatingPointError:
+        raise ScenarioError(f"scenario '{scenario.name}'", None, "the frequency-domain "
+                            "analysis does not stay finite with these values") from None
     return {
-        "mu_lambda": mu_lambda,
-        "two_port_passive": raisbeck(chain).holds,
-        "absolute_stability": {"mu_lambda_max": as_max, "stable": llewellyn(chain).holds},
+        "mu_lambda": c.position_scale * c.force_scale,
+        "two_port_passive": verdicts[0].holds,
+        "absolute_stability": {"mu_lambda_max": as_max, "stable": verdicts[1].holds},
         "bounded_environment": {"ke_max": ke_max, "mu_lambda_max": bep_max,
-                                "passive": bep(chain, ke_max).holds,
-                                "guaranteed_ke_max": bep_guaranteed_ke_max(scenario)},
+                                "passive": verdicts[2].holds, "guaranteed_ke_max": guaranteed},
     }
 
 

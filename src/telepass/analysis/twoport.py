@@ -1,5 +1,5 @@
 """Continuous-time two-port of the chain master + controller + slave, from the same gain matrix
-that drives the simulation (`telepass.controllers.gain_matrix`, with v = s q).
+that drives the simulation (`telepass.gains.gain_matrix`, with v = s q).
 
 Power convention of eq. (4): F_h v_m + F_e v_s is power into the system. The hybrid matrix maps
 (v_m, F_e) to (F_h, v_s), so that the chain is passive iff h(jw) + h(jw)^H >= 0 (and no poles in
@@ -8,12 +8,12 @@ the right half-plane). Frequency arrays first: matrices have shape (n_omega, 2, 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
-from telepass.controllers import gain_matrix
+from telepass.gains import gain_matrix
 from telepass.scenario import Controller, Device, Scenario
 
 
@@ -37,32 +37,34 @@ class Chain:
         return cls.of(scenario.master, scenario.slave, scenario.controller)
 
 
-def _system(chain: Chain, s: np.ndarray):
-    """A(s) u = B(s) x with u = (F_h, v_s, F_m, F_s), x = (v_m, F_e); eq. (1) and G y."""
-    g0, g1 = chain.G
-    n = s.shape[0]
-    A = np.zeros((n, 4, 4), dtype=complex)
-    B = np.zeros((n, 4, 2), dtype=complex)
-    A[:, 0, 0] = 1.0  # F_h + F_m = (M_m s + B_m) v_m
-    A[:, 0, 2] = 1.0
-    B[:, 0, 0] = chain.M_m * s + chain.B_m
-    A[:, 1, 1] = chain.M_s * s + chain.B_s  # (M_s s + B_s) v_s - F_s = F_e
-    A[:, 1, 3] = -1.0
-    B[:, 1, 1] = 1.0
-    for row, g, col in ((2, g0, 2), (3, g1, 3)):  # F - G y = 0, with q = v / s
-        A[:, row, col] = 1.0
-        A[:, row, 0] = -g[4]
-        A[:, row, 1] = -(g[1] / s + g[3])
-        B[:, row, 0] = g[0] / s + g[2]
-        B[:, row, 1] = g[5]
-    return A, B
-
-
 def hybrid(chain: Chain, omega: np.ndarray) -> np.ndarray:
-    """Hybrid matrix h(jw), shape (n_omega, 2, 2): (F_h, v_s) = h (v_m, F_e)."""
+    """Hybrid matrix h(jw), shape (n_omega, 2, 2): (F_h, v_s) = h (v_m, F_e).
+
+    Eq. (1) with (F_m, F_s) = G y and q = v / s, solved by hand for (F_h, v_s); with
+    F = a_1 v_m + a_2 v_s + a_3 F_h + a_4 F_e for each actuator (a from G):
+        (1 + m_3) F_h + m_2 v_s = (Z_m - m_1) v_m - m_4 F_e
+        -s_3 F_h + (Z_s - s_2) v_s = s_1 v_m + (1 + s_4) F_e
+    (Z = M s + B). Solved by elimination, v_s from the second row, not by a generic linear
+    solve: the real parts the criteria test (B_m, B_s + Kv, ...) stay exact however far apart
+    the chain's rates are (for position-force h11 is Z_m itself).
+    """
     s = 1j * np.asarray(omega, dtype=float)
-    A, B = _system(chain, s)
-    return np.linalg.solve(A, B)[:, :2, :]
+    m1, m2, m3, m4 = _actuator(chain.G[0], s)
+    s1, s2, s3, s4 = _actuator(chain.G[1], s)
+    d = chain.M_s * s + chain.B_s - s2
+    h = np.empty((s.shape[0], 2, 2), dtype=complex)
+    rhs = ((chain.M_m * s + chain.B_m - m1, -m4), (s1, 1.0 + s4))  # columns v_m, F_e
+    for col in range(2):
+        r0, r1 = rhs[0][col], rhs[1][col]
+        F_h = (r0 - m2 * r1 / d) / (1.0 + m3 + m2 * s3 / d)
+        h[:, 0, col] = F_h
+        h[:, 1, col] = (r1 + s3 * F_h) / d
+    return h
+
+
+def _actuator(g: np.ndarray, s: np.ndarray):
+    """(a_1, a_2, a_3, a_4) of F = g y with y = (v_m / s, v_s / s, v_m, v_s, F_h, F_e)."""
+    return g[0] / s + g[2], g[1] / s + g[3], g[4], g[5]
 
 
 def impedance(h: np.ndarray) -> np.ndarray:
@@ -116,26 +118,26 @@ def z_width(chain: Chain, omega: np.ndarray, K_e: float, B_e: float = 0.0) -> fl
 
 
 def terminated_poles(chain: Chain, K_e: float = 0.0, B_e: float = 0.0) -> np.ndarray:
-    """Finite poles of the chain driven by v_m with the slave on the wall K_e, B_e.
+    """Poles of the chain driven by v_m with the slave on the wall K_e, B_e (F_e = -K_e q_s -
+    B_e v_s): the roots of the slave's characteristic quadratic.
 
-    The system A(s) u = B(s) v_m with F_e = -(K_e/s + B_e) v_s, times s, is the quadratic
-    pencil A0 + A1 s + A2 s^2; its finite eigenvalues (linearised, scipy) are the poles.
-    K_e = B_e = 0 gives the poles of the open two-port h.
+    The human imposes v_m, so (with v_m = 0) the master's row gives F_h = -F_m and only the
+    slave moves: F = G y with y = (0, q_s, 0, v_s, F_h, F_e) gives
+        M_s s^2 + (B_s + B_e - c_v) s + (K_e - c_q) = 0,
+    c = g1 - g1[5] (K_e, B_e) - kappa (g0 - g0[5] (K_e, B_e)), kappa = g1[4] / (1 + g0[4]),
+    on the q_s, v_s columns. The roots are taken in closed form, so the real part of a lightly
+    damped pair is exact however stiff the loop (the integrators' poles at s = 0, on the axis,
+    are left out). K_e = B_e = 0 gives the poles of the open two-port h.
     """
     g0, g1 = chain.G
-    A0, A1, A2 = (np.zeros((4, 4)) for _ in range(3))
-    A1[0, 0] = A1[0, 2] = 1.0
-    A2[1, 1] = chain.M_s
-    A1[1, 1] = chain.B_s + B_e
-    A0[1, 1] = K_e
-    A1[1, 3] = -1.0
-    for row, g, col in ((2, g0, 2), (3, g1, 3)):
-        A1[row, col] = 1.0
-        A1[row, 0] = -g[4]
-        A0[row, 1] = -g[1] + g[5] * K_e  # -G_qs - G_Fe K_e (F_e = -K_e q_s - B_e v_s)
-        A1[row, 1] = -g[3] + g[5] * B_e
-    eye, zero = np.eye(4), np.zeros((4, 4))
-    L = np.block([[zero, eye], [-A0, -A1]])
-    M = np.block([[eye, zero], [zero, A2]])
-    eig = scipy.linalg.eigvals(L, M)
-    return eig[np.isfinite(eig)]
+    kappa = g1[4] / (1.0 + g0[4])
+    c_q = g1[1] - g1[5] * K_e - kappa * (g0[1] - g0[5] * K_e)
+    c_v = g1[3] - g1[5] * B_e - kappa * (g0[3] - g0[5] * B_e)
+    a, b, c = chain.M_s, chain.B_s + B_e - c_v, K_e - c_q
+    disc = b * b - 4.0 * a * c
+    if disc < 0:  # a pair: -b / 2a exactly
+        re, im = -b / (2.0 * a), math.sqrt(-disc) / (2.0 * a)
+        return np.array([complex(re, im), complex(re, -im)])
+    q = -0.5 * (b + math.copysign(math.sqrt(disc), b))  # two real roots, no cancellation
+    roots = [q / a, c / q] if q != 0 else [0.0, 0.0]
+    return np.array(roots, dtype=complex)

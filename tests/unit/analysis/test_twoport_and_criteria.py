@@ -9,7 +9,13 @@ from hypothesis import strategies as st
 
 import telepass
 from telepass.analysis.bounds import absolute_stability_bound, bep_bound, bep_branch
-from telepass.analysis.criteria import bep, llewellyn, raisbeck
+from telepass.analysis.criteria import (
+    bep,
+    bep_frequencies,
+    llewellyn,
+    raisbeck,
+    wall_minimum,
+)
 from telepass.analysis.design import absolute_stability_limit, bep_limit, design_report
 from telepass.analysis.twoport import (
     Chain,
@@ -103,9 +109,10 @@ def test_paper_numbers_from_the_numeric_criteria():
     assert be["guaranteed_ke_max"] == pytest.approx(505.67, rel=1e-4)
 
 
-def test_bad_ke_max():
-    with pytest.raises(telepass.ScenarioError, match="--ke-max"):
-        design_report(PAPER, 0.0)
+@pytest.mark.parametrize("ke_max", [-1.0, math.nan, math.inf])
+def test_bad_ke_max(ke_max):
+    with pytest.raises(telepass.ScenarioError, match="^ke_max: must be a finite stiffness >= 0"):
+        design_report(PAPER, ke_max)
 
 
 positive = st.floats(0.05, 5.0)
@@ -147,7 +154,7 @@ def test_position_force_is_never_two_port_passive(M_s, B_m, B_s, kp, kv, mu, lam
     assert not raisbeck(chain).holds
 
 
-def test_refinement_finds_a_narrow_resonance_the_grid_misses():
+def test_a_narrow_resonance_the_plain_grid_misses_is_found():
     # A lightly damped slave (b = B_s + Kv = 0.05 Ns/m): Re Z_in dips only in a band about
     # b / M_s = 0.08 rad/s wide at sqrt((Kp + K_e) / M_s) = 90.5 rad/s. At 1.05 times the eq. (6)
     # bound (branch 1) the chain is not passive, but only inside that band.
@@ -155,7 +162,10 @@ def test_refinement_finds_a_narrow_resonance_the_grid_misses():
     bound = bep_bound(M_S, B_M, 0.05, KP, 0.0, ke)
     above = Chain.from_scenario(scenario(B_s=0.05, kv=0.0, lam=1.05 * bound / 0.75))
     below = Chain.from_scenario(scenario(B_s=0.05, kv=0.0, lam=0.95 * bound / 0.75))
-    assert bep(above, ke, refine=False).holds  # the grid alone gives the wrong verdict
+    w = bep_frequencies(above, ke)
+    assert wall_minimum(hybrid(above, w), w, ke)[0].min() > 0  # the log grid alone passes
+    assert not bep(above, ke, refine=False).holds  # the poles' resonances bracket the dip
     assert not bep(above, ke).holds
+    assert bep(above, ke).margin == pytest.approx(-0.17, rel=1e-6)  # 3.4 * (1 - 1.05)
     assert bep(below, ke).holds
     assert llewellyn(Chain.from_scenario(PAPER)).holds is False

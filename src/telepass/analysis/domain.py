@@ -1,0 +1,90 @@
+"""What the frequency-domain analysis can compute with, refused up front with the key to blame.
+
+The criteria evaluate the two-port on log grids that span the chain's own rates (sqrt(K/M),
+B/M of each device with its controller gains) and a few decades either side. A rate beyond
+RATE_RANGE would put the grid where products of impedances overflow or underflow, and the
+margins would be NaN or noise; a loop gain mu*lam beyond MAX_MU_LAMBDA (the top of every
+mu*lam search) overflows the reflected force. And a slave loop damped less than MIN_DAMPING_RATIO
+resonates in a band narrower than double precision resolves in frequency (an undamped one
+puts poles on the imaginary axis that no sampled Re Z_in sees). Such a scenario is a
+`ScenarioError` naming the field to blame (the one farthest from 1), not a wrong answer or a
+traceback.
+"""
+
+from __future__ import annotations
+
+import math
+
+from telepass.errors import ScenarioError
+from telepass.scenario import Scenario
+
+RATE_RANGE = (1e-60, 1e60)  # rad/s
+MAX_MU_LAMBDA = 1e12
+MIN_DAMPING_RATIO = 1e-9  # of the slave's position loop, (B_s + Kv) / (2 sqrt(Kp M_s))
+
+
+def rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
+    """The chain's rates (rad/s), each with the fields it is made of."""
+    m, s, c = scenario.master, scenario.slave, scenario.controller
+    mu, lam = c.position_scale, c.force_scale
+    out = [
+        (math.sqrt(c.kp / s.mass), {"controller.kp": c.kp, "slave.mass": s.mass}),
+        (math.sqrt(c.kp * mu / s.mass), {"controller.kp": c.kp, "controller.position_scale": mu,
+                                         "slave.mass": s.mass}),
+        ((s.damping + c.kv) / s.mass, {"slave.damping": s.damping, "controller.kv": c.kv,
+                                       "slave.mass": s.mass}),
+        (m.damping / m.mass, {"master.damping": m.damping, "master.mass": m.mass}),
+    ]
+    if c.type == "position-position":  # F_m = -lam F_s: the slave's PD acts on the master
+        out += [
+            (math.sqrt(lam * c.kp * mu / m.mass), {"controller.force_scale": lam,
+                                                   "controller.kp": c.kp,
+                                                   "controller.position_scale": mu,
+                                                   "master.mass": m.mass}),
+            (lam * c.kv / m.mass, {"controller.force_scale": lam, "controller.kv": c.kv,
+                                   "master.mass": m.mass}),
+        ]
+    return out
+
+
+def check_analysable(scenario: Scenario) -> None:
+    """Refuse (ScenarioError) a chain the frequency-domain analysis cannot compute with."""
+    source = f"scenario '{scenario.name}'"
+    c = scenario.controller
+    mu_lambda = c.position_scale * c.force_scale
+    if not mu_lambda <= MAX_MU_LAMBDA:
+        key = max(("controller.position_scale", "controller.force_scale"),
+                  key=lambda k: abs(math.log10(getattr(c, k.split(".")[1]))))
+        raise ScenarioError(source, key, f"mu*lam = {mu_lambda:.4g} is beyond what the "
+                            f"frequency-domain analysis computes with (at most "
+                            f"{MAX_MU_LAMBDA:g})")
+    lo, hi = RATE_RANGE
+    for rate, fields in rates(scenario):
+        if rate == 0.0 or lo <= rate <= hi:
+            continue
+        nonzero = {k: v for k, v in fields.items() if v != 0.0}
+        key = max(nonzero, key=lambda k: abs(math.log10(abs(nonzero[k]))))
+        raise ScenarioError(source, key, f"gives the chain a rate of {rate:.4g} rad/s, beyond "
+                            f"what the frequency-domain analysis computes with ({lo:g} to "
+                            f"{hi:g} rad/s)")
+    _check_damping(scenario, source)
+
+
+def _check_damping(scenario: Scenario, source: str) -> None:
+    s, c = scenario.slave, scenario.controller
+    if c.kp == 0.0:  # no position loop: a wall's resonance is swept by the class itself
+        return
+    zeta = (s.damping + c.kv) / (2.0 * math.sqrt(c.kp * s.mass))
+    if zeta >= MIN_DAMPING_RATIO:
+        return
+    if zeta == 0.0:
+        raise ScenarioError(source, "controller.kv", "the slave's position loop is undamped "
+                            "(slave.damping + controller.kv = 0): its poles sit on the imaginary "
+                            "axis, where the frequency-domain analysis cannot decide passivity")
+    fields = {"slave.damping": s.damping, "controller.kv": c.kv, "controller.kp": c.kp,
+              "slave.mass": s.mass}
+    nonzero = {k: v for k, v in fields.items() if v != 0.0}
+    key = max(nonzero, key=lambda k: abs(math.log10(nonzero[k])))
+    raise ScenarioError(source, key, f"the slave's position loop has a damping ratio of "
+                        f"{zeta:.3g}, below {MIN_DAMPING_RATIO:g}: its resonance is narrower "
+                        "than the frequency-domain analysis resolves")
