@@ -8,8 +8,11 @@ from typing import Any
 import numpy as np
 
 from telepass.contact import is_unstable
+from telepass.figures import legend as _legend
+from telepass.figures import new_figure
+from telepass.figures import save as _save
+from telepass.figures import title as _title
 from telepass.plots import PRESET_COLORS as COLORS
-from telepass.plots import _legend, _pyplot, _save, _title
 
 
 def _mark_regions(ax, report: dict[str, Any], kes: np.ndarray, label: bool = True) -> None:
@@ -28,11 +31,10 @@ def plot_energy(report: dict[str, Any], path: str | Path | None = None):
     """Damper energy per preset against K_e (top) and rebounds per segment (bottom)."""
     from matplotlib.ticker import MaxNLocator
 
-    plt = _pyplot()
     per_ke = report["per_ke"]
     kes = np.array([e["ke"] for e in per_ke])
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(10.5, 7), sharex=True,
-                                      constrained_layout=True, height_ratios=[2, 1])
+    fig = new_figure((10.5, 7))
+    top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[2, 1])
     for preset in ("standard", "extended"):
         total = [e["presets"][preset]["damper_energy"] for e in per_ke]
         contact = [e["presets"][preset]["contact"]["damper_energy"] for e in per_ke]
@@ -89,11 +91,11 @@ def plot_map(report: dict[str, Any], path: str | Path | None = None):
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
-    plt = _pyplot()
     m = report["map"]
     kes, mls = np.array(m["ke"]), np.array(m["mu_lambda"])
     classes = np.array([[_CLASS[v] for v in row] for row in m["verdicts"]], dtype=float)
-    fig, ax = plt.subplots(figsize=(10, 5.5), constrained_layout=True)
+    fig = new_figure((10, 5.5))
+    ax = fig.subplots()
     ax.pcolormesh(_edges(kes), _edges(mls), classes,
                   cmap=ListedColormap([color for color, _ in _CLASS_STYLE]),
                   vmin=-0.5, vmax=len(_CLASS_STYLE) - 0.5, shading="flat")

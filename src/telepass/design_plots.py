@@ -9,7 +9,10 @@ import numpy as np
 from telepass.analysis.criteria import llewellyn_eta, omega_grid
 from telepass.analysis.design import bep_limit_curve, has_closed_form
 from telepass.analysis.twoport import Chain, environment_impedance, hybrid, input_impedance
-from telepass.plots import _legend, _pyplot, _save, _title
+from telepass.figures import legend as _legend
+from telepass.figures import new_figure
+from telepass.figures import save as _save
+from telepass.figures import title as _title
 from telepass.scenario import Scenario
 
 
@@ -21,7 +24,6 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
     about the guaranteed stiffness; default: 400 with the closed form, 24 numeric searches
     otherwise).
     """
-    plt = _pyplot()
     closed = has_closed_form(scenario)
     be = report["bounded_environment"]
     # centred on K_e_max; without a wall (0) on the guaranteed stiffness, or Kp
@@ -29,7 +31,8 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
     ks = np.geomspace(centre / 50, centre * 50, n or (400 if closed else 24))
     bounds = bep_limit_curve(scenario, ks)
     ml = report["mu_lambda"]
-    fig, ax = plt.subplots(figsize=(9.5, 4.5), constrained_layout=True)
+    fig = new_figure((9.5, 4.5))
+    ax = fig.subplots()
     guaranteed = report["bounded_environment"]["guaranteed_ke_max"]
     edge = ks[-1] if guaranteed is None else min(max(guaranteed, ks[0]), ks[-1])
     ax.axvspan(ks[0], edge, color="C2", alpha=0.12,
@@ -59,8 +62,8 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
 def _frequency_plot(w, y, label: str, level: float, level_label: str | None, ylabel: str,
                     title: str, path):
     """One curve against log frequency with a reference level line."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
+    fig = new_figure((9, 4))
+    ax = fig.subplots()
     ax.semilogx(w, y, label=label)
     ax.axhline(level, color="k", lw=0.8, ls="--" if level_label else "-", label=level_label)
     ax.set_xlabel("angular frequency $\\omega$ [rad/s]")

@@ -1,57 +1,28 @@
-"""Paper-style figures (matplotlib, imported lazily, Agg backend).
+"""Paper-style figures of runs: one run (Figs. 4-7), balances (Fig. 3), presets compared.
 
-Conventions of every telepass figure (the helpers below): legends outside the axes, to the
-right, so they never cover data; figure titles wrapped to the figure's width; one colour per
-TDPC preset; files byte-identical on rerun (no dates in SVG/PDF, fixed SVG id salt).
+Made without pyplot (`telepass.figures`: the conventions of every telepass figure); one colour
+per TDPC preset. `plot_run` can draw into the caller's own figure or axes.
 """
 
 from __future__ import annotations
 
-import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from telepass.figures import legend as _legend
+from telepass.figures import new_figure
+from telepass.figures import save as _save
+from telepass.figures import title as _title
+
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from telepass.result import Result
 
 # Same colour for a preset in every figure (plot_compare, the complementarity figures).
 PRESET_COLORS = {"none": "C7", "standard": "C0", "extended-full": "C2", "extended": "C3",
                  "extended-conservative": "C4"}
-# Reproducible files: no creation date, SVG ids hashed with a fixed salt.
-_METADATA = {".svg": {"Date": None}, ".pdf": {"CreationDate": None}}
-_SVG_SALT = "telepass"
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path: str | Path | None):
-    """Save (format from the suffix) and close, if `path`; the same figure gives the same bytes."""
-    if path is not None:
-        plt = _pyplot()
-        with plt.rc_context({"svg.hashsalt": _SVG_SALT}):
-            fig.savefig(path, dpi=120, metadata=_METADATA.get(Path(path).suffix.lower()))
-        plt.close(fig)
-    return fig
-
-
-def _legend(ax, **kwargs) -> None:
-    """The axes' legend outside it, to the right of its top (constrained layout makes room)."""
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8,
-              **kwargs)
-
-
-def _title(fig, text: str, fontsize: float = 10) -> None:
-    """Figure title wrapped to the figure's width, so it is never cut."""
-    chars = int(fig.get_figwidth() * 72 / (0.6 * fontsize))
-    fig.suptitle("\n".join(textwrap.wrap(text, chars)), fontsize=fontsize)
 
 
 def _shade_segments(ax, result: Result, label: bool = False) -> None:
@@ -78,60 +49,96 @@ def _mark_presses(ax, result: Result) -> None:
 
 
 def _walls(result: Result) -> str:
-    return ", ".join(f"{s.stiffness:g} N/m from {s.start:g} s"
-                     for s in result.scenario.environment.segments)
+    env = result.scenario.environment
+    return "wall " + ", ".join(f"{s.stiffness:g} N/m from {s.start:g} s" for s in env.segments)
 
 
-def _panels(plt, n: int, width: float = 10.5):
-    """n stacked panels sharing the time axis."""
-    fig, axes = plt.subplots(n, 1, figsize=(width, 1.2 + 2.1 * n), sharex=True,
-                             constrained_layout=True, squeeze=False)
+def _wall_line(ax, result: Result) -> None:
+    """The wall position, dashed."""
+    ax.axhline(result.scenario.environment.wall_position, color="k", lw=1, ls="--",
+               label="wall $q_w$")
+
+
+def _panels(n: int, width: float = 10.5, fig: Figure | None = None):
+    """n stacked panels sharing the time axis, in a new figure or in `fig`."""
+    if fig is None:
+        fig = new_figure((width, 1.2 + 2.1 * n))
+    elif fig.get_layout_engine() is None:
+        fig.set_layout_engine("constrained")  # room for the legends outside the axes
+    axes = fig.subplots(n, 1, sharex=True, squeeze=False)
     return fig, list(axes[:, 0])
 
 
-def plot_run(result: Result, path: str | Path | None = None):
-    """The paper's Figs. 4-7: positions, forces and, with TDPC, the balance H and damper force."""
-    plt = _pyplot()
-    fig, axes = _panels(plt, 4 if result.tdpc.enabled else 2)
-    ax = axes[0]
+def _positions(ax, result: Result) -> None:
     ax.plot(result.t, result.q_m, label="$q_m$ master")
     ax.plot(result.t, result.q_s, label="$q_s$ slave")
-    ax.axhline(result.scenario.environment.wall_position, color="k", lw=1, ls="--",
-               label="wall $q_w$")
+    _wall_line(ax, result)
     _mark_presses(ax, result)
     ax.set(ylabel="position [m]", title="positions; presses shaded with their contact verdict")
-    ax = axes[1]
+
+
+def _forces(ax, result: Result) -> None:
     ax.plot(result.t, result.F_m, label="$F_m$ to the user")
     ax.plot(result.t, result.F_e, label="$F_e$ environment")
     ax.set(ylabel="force [N]", title="forces")
-    if result.tdpc.enabled:
-        ax = axes[2]
-        ax.plot(result.t, result.H, color="C2", label="$H$ monitored balance")
-        ax.axhline(0.0, color="k", lw=0.8)
-        ax.set(ylabel="energy [J]", title="monitored energy balance")
-        ax = axes[3]
-        ax.plot(result.t, result.F_pas, color="C3", label="$F_{pas}$ modulated damper (master)")
-        if result.tdpc.damper_location == "both":
-            ax.plot(result.t, result.F_pas_s, color="C4", label="modulated damper (slave)")
-        ax.set(ylabel="force [N]", title="modulated damper force")
+
+
+def _balance(ax, result: Result) -> None:
+    ax.plot(result.t, result.H, color="C2", label="$H$ monitored balance")
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set(ylabel="energy [J]", title="monitored energy balance")
+
+
+def _damper(ax, result: Result) -> None:
+    ax.plot(result.t, result.F_pas, color="C3", label="$F_{pas}$ modulated damper (master)")
+    if result.tdpc.damper_location == "both":
+        ax.plot(result.t, result.F_pas_s, color="C4", label="modulated damper (slave)")
+    ax.set(ylabel="force [N]", title="modulated damper force")
+
+
+def plot_run(result: Result, path: str | Path | None = None, *, fig: Figure | None = None,
+             ax=None) -> Figure:
+    """The paper's Figs. 4-7: positions, forces and, with TDPC, the balance H and damper force.
+
+    Returns the figure, saved to `path` if given. `fig`: draw the panels into this (empty)
+    figure; `ax`: into these axes, one per panel (2 without TDPC, 4 with), or one Axes for
+    the positions panel alone. Without either, a new figure (no pyplot).
+    """
+    draw = [_positions, _forces, _balance, _damper][:4 if result.tdpc.enabled else 2]
+    if ax is not None:
+        from matplotlib.axes import Axes
+
+        axes = [ax] if isinstance(ax, Axes) else list(getattr(ax, "flat", ax))  # or an array
+        if len(axes) not in (1, len(draw)):
+            raise ValueError(f"ax: give one Axes (the positions panel) or {len(draw)} "
+                             f"(one per panel), not {len(axes)}")
+        draw = draw[:len(axes)]
+        fig = axes[0].figure
+    else:
+        fig, axes = _panels(len(draw), fig=fig)
+    for panel, a in zip(draw, axes, strict=True):
+        panel(a, result)
     axes[-1].set_xlabel("time [s]")
-    for i, ax in enumerate(axes):
-        _shade_segments(ax, result, label=i == 0)
-        _legend(ax)
-        ax.grid(alpha=0.3)
-        ax.title.set_fontsize(9)
-    title = f"{result.scenario.name}: TDPC preset '{result.tdpc.label}' (wall {_walls(result)})"
-    if result.diverged:
-        title += f" - DIVERGED at {result.metrics['diverged_at']:.3f} s"
-    _title(fig, title)
+    for i, a in enumerate(axes):
+        _shade_segments(a, result, label=i == 0)
+        if ax is None:
+            _legend(a)
+        else:
+            a.legend(fontsize=8)
+        a.grid(alpha=0.3)
+        a.title.set_fontsize(9)
+    if ax is None:
+        title = f"{result.scenario.name}: TDPC preset '{result.tdpc.label}' ({_walls(result)})"
+        if result.diverged:
+            title += f" - DIVERGED at {result.metrics['diverged_at']:.3f} s"
+        _title(fig, title)
     return _save(fig, path)
 
 
 def plot_balances(results: Sequence[Result], labels: Sequence[str],
                   path: str | Path | None = None):
     """The paper's Fig. 3: several energy balances monitored on one and the same motion."""
-    plt = _pyplot()
-    fig, axes = _panels(plt, 2)
+    fig, axes = _panels(2)
     first = results[0]
     axes[0].plot(first.t, first.q_m, label="$q_m$ master")
     axes[0].plot(first.t, first.q_s, label="$q_s$ slave")
@@ -166,16 +173,17 @@ def _colors(results: Mapping[str, Result]) -> dict[str, str]:
     return colors
 
 
-def plot_compare(results: Mapping[str, Result], path: str | Path | None = None):
+def plot_compare(results: Mapping[str, Result], path: str | Path | None = None, *,
+                 fig: Figure | None = None) -> Figure:
     """Presets of one scenario overlaid: q_s, the force felt -F_h, F_pas and H.
 
     `results` maps a label to a Result. The damper and balance panels show the presets with
-    TDPC and are left out when none has it. The reference lam F_e is the first run's.
+    TDPC and are left out when none has it. The reference lam F_e is the first run's. `fig`:
+    draw into this (empty) figure instead of a new one.
     """
-    plt = _pyplot()
     colors = _colors(results)
     enabled = {k: r for k, r in results.items() if r.tdpc.enabled}
-    fig, axes = _panels(plt, 4 if enabled else 2)
+    fig, axes = _panels(4 if enabled else 2, fig=fig)
     first = next(iter(results.values()))
     # A dash pattern per preset too, so presets that coincide (free space) all stay visible.
     styles = {label: dict(color=colors[label], lw=1.4, ls=_DASHES[i % len(_DASHES)])
@@ -184,8 +192,7 @@ def plot_compare(results: Mapping[str, Result], path: str | Path | None = None):
         tag = f"{label} (diverged at {r.metrics['diverged_at']:.3f} s)" if r.diverged else label
         axes[0].plot(r.t, r.q_s, label=tag, **styles[label])
         axes[1].plot(r.t, -r.F_h, **styles[label])
-    axes[0].axhline(first.scenario.environment.wall_position, color="k", lw=1, ls="--",
-                    label="wall $q_w$")
+    _wall_line(axes[0], first)
     axes[0].set(ylabel="slave position $q_s$ [m]", title="slave position")
     lam = first.scenario.controller.force_scale
     axes[1].plot(first.t, lam * first.F_e, color="k", lw=0.8, ls="--",
@@ -211,5 +218,5 @@ def plot_compare(results: Mapping[str, Result], path: str | Path | None = None):
             _legend(ax)
         ax.grid(alpha=0.3)
         ax.title.set_fontsize(9)
-    _title(fig, f"{first.scenario.name}: TDPC presets compared (wall {_walls(first)})")
+    _title(fig, f"{first.scenario.name}: TDPC presets compared ({_walls(first)})")
     return _save(fig, path)

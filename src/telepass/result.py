@@ -5,13 +5,17 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from telepass.kernel import SIGNALS
 from telepass.scenario import Scenario
 from telepass.tdpc import TdpcOptions
+
+if TYPE_CHECKING:
+    import xarray as xr
+    from matplotlib.figure import Figure
 
 UNITS = {"t": "s", "q_m": "m", "q_s": "m", "v_m": "m/s", "v_s": "m/s", "F_h": "N", "F_m": "N",
          "F_s": "N", "F_e": "N", "F_pas": "N", "F_pas_s": "N", "H": "J", "W_m": "J", "W_s": "J",
@@ -70,14 +74,38 @@ class Result:
         """Write the time series as CSV with a header row `name [unit]`."""
         path = Path(path)
         arrays = self.arrays()
+        # each float as repr() writes it, column by column (the csv module's own text)
+        columns = [list(map(repr, a.tolist())) for a in arrays.values()]
         with path.open("w", newline="", encoding="utf-8") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(f"{name} [{UNITS[name]}]" for name in arrays)
-            writer.writerows(np.column_stack(list(arrays.values())).tolist())
+            csv.writer(fh).writerow(f"{name} [{UNITS[name]}]" for name in arrays)
+            fh.write("".join(",".join(row) + "\r\n" for row in zip(*columns, strict=True)))
         return path
 
-    def plot(self, path: str | Path | None = None):
-        """The paper-style figure of this run (positions, forces, H, F_pas); saved if `path`."""
+    def to_xarray(self) -> xr.Dataset:
+        """The run as an xarray Dataset: a `time` coordinate (s), one variable per signal with
+        its `units`; attrs: the provenance fields, `label`, `tdpc_options` and `metrics` (the
+        RUN dict), as JSON text where a value is not a string or an integer (as `sweep.nc`)."""
+        import xarray as xr
+
+        from telepass.provenance import header, netcdf_attrs, tdpc_options
+
+        arrays = self.arrays()
+        time = xr.Variable("time", arrays.pop("t"), attrs={"units": UNITS["t"]})
+        data = {name: xr.Variable("time", values, attrs={"units": UNITS[name]})
+                for name, values in arrays.items()}
+        attrs = {"title": f"telepass run of '{self.scenario.name}', TDPC '{self.tdpc.label}'",
+                 **header(self.scenario), "label": self.tdpc.label,
+                 "tdpc_options": tdpc_options(self.tdpc), "metrics": self.metrics}
+        return xr.Dataset(data, coords={"time": time}, attrs=netcdf_attrs(attrs))
+
+    def plot(self, path: str | Path | None = None, *, fig: Figure | None = None,
+             ax=None) -> Figure:
+        """The paper-style figure of this run (positions, forces, H, F_pas); saved if `path`.
+
+        A matplotlib Figure made without pyplot (your backend stays as it is). `fig`: draw
+        into this empty figure; `ax`: into your axes, one per panel (2 without TDPC, 4 with)
+        or one Axes for the positions alone.
+        """
         from telepass.plots import plot_run
 
-        return plot_run(self, path)
+        return plot_run(self, path, fig=fig, ax=ax)
