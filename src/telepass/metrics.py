@@ -1,8 +1,8 @@
 """Metrics of one run: contact verdicts, damper activity and transparency per segment and phase.
 
-A sample is in contact when q_s < wall_position; presses, rebounds and verdicts are defined
-in `telepass.contact`. `contact_episodes` stays the raw count of entries into the wall. Per
-segment and phase (free space, contact):
+A sample is in contact when q_s < wall_position (never without a wall); presses, rebounds and
+verdicts are defined in `telepass.contact`. `contact_episodes` stays the raw count of entries
+into the wall. Per segment and phase (free space, contact):
 
 - damper energy: in period k, -F_pas(k) (q_m(k+1) - q_m(k)) - F_pas_s(k) (q_s(k+1) - q_s(k)),
   the work the held damper forces took out of the devices (the integral of d v^2); damper
@@ -85,10 +85,12 @@ def press_capacity(n_samples: int) -> int:
 
 
 def summary_parameters(scenario: Scenario) -> np.ndarray:
-    """(sample_rate, q_w, mu, lam, *`telepass.contact.contact_parameters`) of a scenario."""
-    c = scenario.controller
-    return np.concatenate([[float(scenario.sample_rate), scenario.environment.wall_position,
-                            c.position_scale, c.force_scale], contact_parameters(scenario)])
+    """(sample_rate, q_w, mu, lam, *`telepass.contact.contact_parameters`) of a scenario;
+    q_w = -inf without a wall (`Environment.has_wall`): then nothing is ever in contact."""
+    c, env = scenario.controller, scenario.environment
+    q_w = env.wall_position if env.has_wall else -math.inf
+    return np.concatenate([[float(scenario.sample_rate), q_w, c.position_scale,
+                            c.force_scale], contact_parameters(scenario)])
 
 
 @njit(cache=True, nogil=True)

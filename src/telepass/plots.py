@@ -50,13 +50,16 @@ def _mark_presses(ax, result: Result) -> None:
 
 def _walls(result: Result) -> str:
     env = result.scenario.environment
+    if not env.has_wall:
+        return "no wall"
     return "wall " + ", ".join(f"{s.stiffness:g} N/m from {s.start:g} s" for s in env.segments)
 
 
 def _wall_line(ax, result: Result) -> None:
-    """The wall position, dashed."""
-    ax.axhline(result.scenario.environment.wall_position, color="k", lw=1, ls="--",
-               label="wall $q_w$")
+    """The wall position, dashed, where there is a wall to touch."""
+    if result.scenario.environment.has_wall:
+        ax.axhline(result.scenario.environment.wall_position, color="k", lw=1, ls="--",
+                   label="wall $q_w$")
 
 
 def _panels(n: int, width: float = 10.5, fig: Figure | None = None):

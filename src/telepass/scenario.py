@@ -105,6 +105,12 @@ class Environment(_Strict):
                                  f"{i - 1} ({self.segments[i - 1].start} s)")
         return self
 
+    @property
+    def has_wall(self) -> bool:
+        """Whether anything is there to touch: a segment with stiffness, or wall damping. Without
+        one the slave moves through `wall_position` freely and no sample is in contact."""
+        return self.damping > 0.0 or any(seg.stiffness > 0.0 for seg in self.segments)
+
 
 class Tdpc(_Strict):
     """Time Domain Passivity Control: a preset, optionally refined option by option."""
