@@ -1,12 +1,43 @@
-"""telepass: passivity-based bilateral telemanipulation, in the frequency and time domains."""
+"""telepass: passivity-based bilateral telemanipulation, in the frequency and time domains.
+
+`import telepass` is light: the functions below import what they need when called, and
+`Result` and `Scenario` load on first use.
+"""
+
+import sys
+import types
 
 from telepass._version import __version__
+from telepass.api import design, load_scenario, simulate, sweep
 from telepass.errors import ScenarioError
-from telepass.loading import load_scenario
-from telepass.result import Result
-from telepass.scenario import Scenario
-from telepass.simulate import simulate
-from telepass.sweeps import sweep
 
-__all__ = ["Result", "Scenario", "ScenarioError", "__version__", "load_scenario", "simulate",
-           "sweep"]
+__all__ = ["Result", "Scenario", "ScenarioError", "__version__", "design", "load_scenario",
+           "simulate", "sweep"]
+_LAZY = {"Result": "telepass.result", "Scenario": "telepass.scenario"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'telepass' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+class _Package(types.ModuleType):
+    """The package keeps its API functions when a submodule of the same name is imported
+    later (`telepass.simulate`, the module, would otherwise replace `telepass.simulate`)."""
+
+    def __setattr__(self, name: str, value: object) -> None:
+        if isinstance(value, types.ModuleType) and name in __all__:
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

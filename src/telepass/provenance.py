@@ -23,10 +23,10 @@ from typing import TYPE_CHECKING, Any
 from telepass._version import __version__
 from telepass.jsontext import to_json
 from telepass.scenario import Scenario
-from telepass.tdpc import TdpcOptions, resolve
 
 if TYPE_CHECKING:
     from telepass.result import Result
+    from telepass.tdpc import TdpcOptions
 
 Overrides = Sequence[str] | dict[str, Any] | None
 
@@ -63,6 +63,8 @@ def tdpc_options(options: TdpcOptions) -> dict[str, Any]:
 
 def preset_options(scenario: Scenario, presets: Iterable[str]) -> dict[str, dict[str, Any]]:
     """`tdpc_options` of `scenario` run with each preset, by preset name."""
+    from telepass.tdpc import resolve  # compiled code: only where runs are described
+
     return {preset: tdpc_options(resolve(scenario.tdpc, preset)) for preset in presets}
 
 

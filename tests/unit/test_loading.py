@@ -5,6 +5,7 @@ from pathlib import Path
 import pytest
 
 import telepass
+from telepass import loading
 from telepass.loading import builtin_names
 
 PAPER_TOML = (Path(telepass.__file__).parent / "scenarios" / "paper.toml").read_text()
@@ -127,8 +128,8 @@ BAD_OVERRIDES = [
 
 @pytest.mark.parametrize(("override", "expected"), BAD_OVERRIDES)
 def test_bad_override(override, expected):
-    with pytest.raises(telepass.ScenarioError) as info:
-        telepass.load_scenario("paper", [override])
+    with pytest.raises(telepass.ScenarioError) as info:  # the loader, as --set uses it
+        loading.load_scenario("paper", [override])
     assert str(info.value).startswith(expected), str(info.value)
 
 

@@ -134,5 +134,5 @@ def test_files_telepass_did_not_write_are_not_overwritten(short, tmp_path):
 
 
 def test_keep_timeseries_refuses_a_swept_duration(short):
-    with pytest.raises(telepass.ScenarioError, match="--keep-timeseries"):
+    with pytest.raises(telepass.ScenarioError, match="^keep_timeseries: "):
         telepass.sweep(short, {"duration": [1.0, 2.0]}, ["none"], keep_timeseries=True)

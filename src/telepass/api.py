@@ -1,0 +1,186 @@
+"""The Python API (`telepass.load_scenario`, `simulate`, `sweep`, `design`): arguments checked
+and errors worded for Python, then the library called.
+
+A wrong type is a `TypeError` naming the parameter; a wrong value a `ScenarioError` whose
+source is the parameter's name (`grid`, `tdpc`, `overrides`, ...), not the command line's
+option. A string where a list is expected is one item: `tdpc="none"` is the preset `none`,
+`overrides="controller.kp=3000"` one override. Overrides are a mapping `{key: value}` or a
+list of `"key=value"` strings everywhere. Heavy modules (numba, xarray, scipy, matplotlib)
+are imported by the call that needs them, so `import telepass` stays quick.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from telepass.errors import ScenarioError
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+    from telepass.executors import DaskExecutor, LocalExecutor
+    from telepass.result import Result
+    from telepass.scenario import Scenario
+
+_OPTION = re.compile(r"--([a-z][a-z-]*)")
+
+
+def load_scenario(name_or_path: Scenario | str | os.PathLike[str],
+                  overrides: Mapping[str, Any] | list[str] | str | None = None) -> Scenario:
+    """A validated scenario from a built-in name (`"paper"`, `"free-space"`), a TOML path or
+    a Scenario, with `overrides` applied: `{"controller.kp": 3000.0}` or
+    `["controller.kp=3000"]` (values parsed as TOML, a bare word is a string)."""
+    from telepass.loading import load_scenario as load
+
+    scenario = _scenario_argument(name_or_path)
+    with _api_errors():
+        return load(scenario, _overrides_argument(overrides))
+
+
+def simulate(scenario: Scenario | str | os.PathLike[str], tdpc: str | None = None) -> Result:
+    """Run one scenario (a Scenario, built-in name or TOML path); `tdpc`, a preset name,
+    replaces the scenario's preset."""
+    from telepass.simulate import simulate as run
+
+    scenario = _scenario_argument(scenario)
+    if tdpc is not None and not isinstance(tdpc, str):
+        raise TypeError(f"tdpc must be a TDPC preset name (a str) or None, not "
+                        f"{type(tdpc).__name__}")
+    with _api_errors():
+        return run(scenario, tdpc)
+
+
+def sweep(scenario: Scenario | str | os.PathLike[str], grid: Mapping[str, Any],
+          tdpc: str | list[str] | None = None,
+          executor: LocalExecutor | DaskExecutor | None = None,
+          out: str | os.PathLike[str] | None = None, keep_timeseries: bool = False,
+          progress: Callable[[int, int], None] | None = None,
+          overrides: Mapping[str, Any] | list[str] | str | None = None) -> xr.Dataset:
+    """Sweep `scenario` over the Cartesian product of `grid` and the presets `tdpc`.
+
+    `grid` maps a scenario key to a list of values or a spec string (`"100:10000:20log"`,
+    `"1:2:5"`, `"1,2,3"`); `tdpc` is a preset name or a list of them (default: the scenario's
+    own). Returns an xarray Dataset (one dimension per grid key and `tdpc`); with `out`, also
+    writes `sweep.nc`, `sweep.csv` and resumable chunks there. `progress(done, total)` is
+    called as runs finish. `overrides` are applied to `scenario` and recorded in the outputs.
+    """
+    from telepass.executors import DaskExecutor, LocalExecutor
+    from telepass.sweeps import sweep as run
+
+    scenario = _scenario_argument(scenario)
+    if not isinstance(grid, Mapping):
+        raise TypeError(f"grid must be a mapping of scenario keys to value lists or spec "
+                        f"strings, not {type(grid).__name__}")
+    axes = {}
+    for key, values in grid.items():
+        if not isinstance(key, str):
+            raise TypeError(f"grid keys must be scenario keys (str), not {type(key).__name__}")
+        if isinstance(values, str):
+            axes[key] = values
+        elif isinstance(values, bytes | Mapping) or not _iterable(values):
+            raise TypeError(f"grid[{key!r}] must be a list of values or a spec string such "
+                            f"as '1:10:5', not {type(values).__name__}")
+        else:
+            axes[key] = list(values)
+    if executor is not None and not isinstance(executor, LocalExecutor | DaskExecutor):
+        raise TypeError(f"executor must be a LocalExecutor, a DaskExecutor or None, not "
+                        f"{type(executor).__name__}")
+    if out is not None and not isinstance(out, str | os.PathLike):
+        raise TypeError(f"out must be a directory path or None, not {type(out).__name__}")
+    if not isinstance(keep_timeseries, bool):
+        raise TypeError(f"keep_timeseries must be a bool, not {type(keep_timeseries).__name__}")
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be a callable (done, total) or None, not "
+                        f"{type(progress).__name__}")
+    with _api_errors():
+        return run(scenario, axes, _names("tdpc", tdpc), executor=executor,
+                   out=None if out is None else Path(out), keep_timeseries=keep_timeseries,
+                   progress=progress, overrides=_overrides_argument(overrides))
+
+
+def design(scenario: Scenario | str | os.PathLike[str], ke_max: float | None = None,
+           overrides: Mapping[str, Any] | list[str] | str | None = None) -> dict[str, Any]:
+    """The frequency-domain design of `scenario` (Section III-A), the `telepass design --json`
+    payload without the provenance fields: `{"mu_lambda", "two_port_passive",
+    "absolute_stability": {"mu_lambda_max", "stable"}, "bounded_environment": {"ke_max",
+    "mu_lambda_max", "passive", "guaranteed_ke_max"}}`. `ke_max` (N/m, >= 0) bounds the springs
+    of Bounded Environment Passivity; default: the stiffest segment (0: free space)."""
+    from telepass.analysis.design import design_report
+
+    scenario = _scenario_argument(scenario)
+    with _api_errors():
+        return design_report(scenario, ke_max, _overrides_argument(overrides))
+
+
+def _scenario_argument(value: Any) -> Any:
+    from telepass.scenario import Scenario
+
+    if isinstance(value, Scenario | str | os.PathLike):
+        return value
+    raise TypeError(f"scenario must be a Scenario, a built-in scenario name or a TOML path, "
+                    f"not {type(value).__name__}")
+
+
+def _overrides_argument(value: Any) -> dict[str, Any] | list[str]:
+    if value is None:
+        return []
+    if isinstance(value, Mapping):
+        if not all(isinstance(key, str) for key in value):
+            raise TypeError("overrides keys must be scenario keys (str)")
+        return dict(value)
+    items = [value] if isinstance(value, str) else value
+    if isinstance(items, bytes) or not _iterable(items):
+        raise TypeError(f"overrides must be a mapping {{key: value}} or a list of "
+                        f"'key=value' strings, not {type(value).__name__}")
+    items = list(items)
+    for item in items:
+        if not isinstance(item, str):
+            raise TypeError(f"overrides items must be 'key=value' strings, not "
+                            f"{type(item).__name__} (or pass a mapping {{key: value}})")
+    return items
+
+
+def _names(parameter: str, value: Any) -> list[str] | None:
+    """A list of names from None, one name, or an iterable of names."""
+    if value is None:
+        return None
+    items = [value] if isinstance(value, str) else value
+    if isinstance(items, bytes | Mapping) or not _iterable(items):
+        raise TypeError(f"{parameter} must be a name, a list of names or None, not "
+                        f"{type(value).__name__}")
+    items = list(items)
+    for item in items:
+        if not isinstance(item, str):
+            raise TypeError(f"{parameter} must hold names (str), not {type(item).__name__}")
+    return items
+
+
+def _iterable(value: Any) -> bool:
+    try:
+        iter(value)
+    except TypeError:
+        return False
+    return True
+
+
+def _api_name(text: str) -> str:
+    """A command-line option as the API's parameter: `--keep-timeseries` -> `keep_timeseries`,
+    `--set` -> `overrides`."""
+    return _OPTION.sub(lambda m: "overrides" if m[1] == "set" else m[1].replace("-", "_"), text)
+
+
+@contextmanager
+def _api_errors() -> Iterator[None]:
+    """Re-raise a ScenarioError worded for the command line with the API's parameter names."""
+    try:
+        yield
+    except ScenarioError as exc:
+        source, problem = _api_name(exc.source), _api_name(exc.problem)
+        if (source, problem) == (exc.source, exc.problem):
+            raise
+        raise ScenarioError(source, exc.key, problem) from None
