@@ -28,9 +28,9 @@ from typer.core import TyperGroup
 
 from telepass._version import __version__
 from telepass.errors import ScenarioError
-from telepass.jsontext import to_json
-from telepass.outputs import OutputDir
-from telepass.provenance import describe, runs
+
+# Each command imports what it needs (numpy, numba, pydantic, scipy, matplotlib, xarray, dask)
+# when it runs, so `telepass --help` and a bad option answer at once.
 
 
 class _Group(TyperGroup):
@@ -111,7 +111,10 @@ def run(
 ) -> None:
     """Simulate a scenario: metrics.json, timeseries-<label>.csv, figure-<label>.png and,
     with several presets, figure-compare.png (the presets overlaid)."""
+    from telepass.jsontext import to_json
     from telepass.loading import load_scenario
+    from telepass.outputs import OutputDir
+    from telepass.provenance import describe, runs
     from telepass.simulate import simulate
     from telepass.tdpc import resolve
 
@@ -131,15 +134,21 @@ def run(
     metrics = describe({"runs": runs(results.values())}, sc, set_, _command(ctx))
     text = to_json(metrics)
     try:
-        for label, result in results.items():
-            target.write(f"timeseries-{label}.csv", result.to_csv)
-            for ext in formats:
-                target.write(f"figure-{label}.{ext}", result.plot)
-        if len(results) > 1:
-            from telepass.plots import plot_compare
+        from telepass.figure_files import render
+        from telepass.plots import plot_compare
 
-            for ext in formats:
-                target.write(f"figure-compare.{ext}", lambda p: plot_compare(results, p))
+        figures = {f"figure-{label}.{ext}": result.plot
+                   for label, result in results.items() for ext in formats}
+        if len(results) > 1:
+            figures.update({f"figure-compare.{ext}": lambda p: plot_compare(results, p)
+                            for ext in formats})
+
+        def write_series() -> None:  # while the figures are drawn
+            for label, result in results.items():
+                target.write(f"timeseries-{label}.csv", result.to_csv)
+
+        for name, data in render(figures, meanwhile=write_series).items():
+            target.write(name, lambda p, data=data: p.write_bytes(data))
         target.write_text("metrics.json", text)
         target.finish()
     except OSError as exc:
@@ -223,7 +232,10 @@ def design(
 ) -> None:
     """Frequency-domain design: two-port passivity, absolute stability, bounded environment."""
     from telepass.analysis.design import design_report
+    from telepass.jsontext import to_json
     from telepass.loading import load_scenario
+    from telepass.outputs import OutputDir
+    from telepass.provenance import describe
 
     try:
         formats = _formats(fmt)
@@ -235,13 +247,17 @@ def design(
         raise _fail(str(exc), 2) from None
     if target is not None:
         from telepass.design_plots import plot_bound_map, plot_eta, plot_re_zin
+        from telepass.figure_files import render
 
         ke = report["bounded_environment"]["ke_max"]
+        figures = {}
+        for ext in formats:
+            figures[f"design-bound.{ext}"] = lambda p: plot_bound_map(sc, report, p)
+            figures[f"design-re-zin.{ext}"] = lambda p: plot_re_zin(sc, ke, p)
+            figures[f"design-eta.{ext}"] = lambda p: plot_eta(sc, p)
         try:
-            for ext in formats:
-                target.write(f"design-bound.{ext}", lambda p: plot_bound_map(sc, report, p))
-                target.write(f"design-re-zin.{ext}", lambda p: plot_re_zin(sc, ke, p))
-                target.write(f"design-eta.{ext}", lambda p: plot_eta(sc, p))
+            for name, data in render(figures).items():
+                target.write(name, lambda p, data=data: p.write_bytes(data))
             target.finish()
         except OSError as exc:
             raise _write_failed(out, exc) from None
@@ -394,7 +410,10 @@ def complementarity(
     from telepass.complementarity import summary_markdown
     from telepass.complementarity_plots import plot_energy, plot_map
     from telepass.executors import make_executor
+    from telepass.jsontext import to_json
     from telepass.loading import load_scenario
+    from telepass.outputs import OutputDir
+    from telepass.provenance import describe
 
     directory = out
     try:
