@@ -8,9 +8,13 @@ between processes.
 
 from __future__ import annotations
 
+import logging
 import os
+import signal
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor, as_completed
+from contextlib import contextmanager
 from typing import Any
 
 from telepass.errors import ScenarioError
@@ -55,6 +59,7 @@ class DaskExecutor:
         self.address = address
         self._client: Any = None
         self._cluster: Any = None
+        self._log_level: int | None = None
         if address.startswith("local:"):
             count = address.removeprefix("local:")
             if not count.isdigit() or int(count) < 1:
@@ -72,9 +77,14 @@ class DaskExecutor:
 
         try:
             if self.address.startswith("local:"):
-                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                             processes=True, dashboard_address=None,
-                                             host="127.0.0.1")
+                with _workers_ignore_interrupts():
+                    # silence_logs: the workers' own log (a chunk cancelled by Ctrl-C, a
+                    # heartbeat cut short by the closing scheduler) stays off the terminal; a
+                    # chunk that fails still raises its error here, through its future
+                    self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                                 processes=True, dashboard_address=None,
+                                                 host="127.0.0.1",
+                                                 silence_logs=logging.CRITICAL)
                 self._client = Client(self._cluster)
             else:
                 self._client = Client(self.address, timeout="10s")
@@ -86,11 +96,16 @@ class DaskExecutor:
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self._client is not None:
-            self._client.close()
-        if self._cluster is not None:
-            self._cluster.close()
-        self._client = self._cluster = None
+        try:
+            if self._client is not None:
+                self._client.close()
+            if self._cluster is not None:
+                self._cluster.close()
+        finally:
+            self._client = self._cluster = None
+            if self._log_level is not None:  # as before a Ctrl-C
+                logging.getLogger("distributed").setLevel(self._log_level)
+                self._log_level = None
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
         from distributed import as_completed as dask_as_completed
@@ -99,11 +114,33 @@ class DaskExecutor:
         try:
             for future in dask_as_completed(futures):
                 yield future.result()
+        except KeyboardInterrupt:
+            # what the cancel and close below cut short (a result being gathered) is no
+            # news after Ctrl-C: distributed stays quiet until the cluster is closed
+            log = logging.getLogger("distributed")
+            self._log_level = log.level
+            log.setLevel(logging.CRITICAL)
+            raise
         finally:
             self._client.cancel(futures)
 
     def __repr__(self) -> str:
         return f"dask {self.address} ({self.workers} workers)"
+
+
+@contextmanager
+def _workers_ignore_interrupts():
+    """Processes started inside inherit an ignored SIGINT: Ctrl-C (sent to the whole process
+    group) reaches this process alone, which stops the sweep and reports it in one line,
+    instead of every worker printing a traceback. (A Ctrl-C while they start is dropped.)"""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def make_executor(workers: int | None = None,
