@@ -14,8 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from telepass.analysis.bep import bep
 from telepass.analysis.bounds import bep_bound
-from telepass.analysis.criteria import Verdict, bep, llewellyn, raisbeck
+from telepass.analysis.criteria import Verdict, llewellyn, raisbeck
 from telepass.analysis.domain import check_analysable
 from telepass.analysis.scalar import brentq
 from telepass.analysis.twoport import Chain

@@ -10,8 +10,8 @@ import pytest
 from typer.testing import CliRunner
 
 import telepass
+from telepass.analysis.bep import bep
 from telepass.analysis.bounds import absolute_stability_bound, bep_bound
-from telepass.analysis.criteria import bep
 from telepass.analysis.design import (
     absolute_stability_limit,
     bep_limit,

@@ -8,14 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import telepass
+from telepass.analysis.bep import bep, bep_frequencies, wall_minimum
 from telepass.analysis.bounds import absolute_stability_bound, bep_bound, bep_branch
-from telepass.analysis.criteria import (
-    bep,
-    bep_frequencies,
-    llewellyn,
-    raisbeck,
-    wall_minimum,
-)
+from telepass.analysis.criteria import llewellyn, raisbeck
 from telepass.analysis.design import absolute_stability_limit, bep_limit, design_report
 from telepass.analysis.twoport import (
     Chain,
