@@ -9,7 +9,10 @@ import numpy as np
 from telepass.analysis.criteria import llewellyn_eta, omega_grid
 from telepass.analysis.design import bep_limit_curve, has_closed_form
 from telepass.analysis.twoport import Chain, environment_impedance, hybrid, input_impedance
-from telepass.plots import _legend, _pyplot, _save, _title
+from telepass.figures import legend as _legend
+from telepass.figures import new_figure
+from telepass.figures import save as _save
+from telepass.figures import title as _title
 from telepass.scenario import Scenario
 
 
@@ -20,14 +23,14 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
     `n` stiffnesses, log-spaced over K_e_max / 50 .. 50 K_e_max (default: 400 with the closed
     form, 24 numeric searches otherwise).
     """
-    plt = _pyplot()
     model = report.get("model", "continuous")
     closed = has_closed_form(scenario)
     ke_max = report["bounded_environment"]["ke_max"]
     ks = np.geomspace(ke_max / 50, ke_max * 50, n or (400 if closed else 24))
     bounds = bep_limit_curve(scenario, ks)
     ml = report["mu_lambda"]
-    fig, ax = plt.subplots(figsize=(9.5, 4.5), constrained_layout=True)
+    fig = new_figure((9.5, 4.5))
+    ax = fig.subplots()
     guaranteed = report["bounded_environment"]["guaranteed_ke_max"]
     edge = ks[-1] if guaranteed is None else min(max(guaranteed, ks[0]), ks[-1])
     ax.axvspan(ks[0], edge, color="C2", alpha=0.12,
@@ -63,8 +66,8 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
 def _frequency_plot(w, y, label: str, level: float, level_label: str | None, ylabel: str,
                     title: str, path):
     """One curve against log frequency with a reference level line."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
+    fig = new_figure((9, 4))
+    ax = fig.subplots()
     ax.semilogx(w, y, label=label)
     ax.axhline(level, color="k", lw=0.8, ls="--" if level_label else "-", label=level_label)
     ax.set_xlabel("angular frequency $\\omega$ [rad/s]")
@@ -102,10 +105,10 @@ def plot_transparency(scenario: Scenario, ke: float, path: str | Path | None = N
     """Bode plot of Z_t / Z_e on the wall K_e for both models, with the ideal lam mu."""
     from telepass.analysis.transparency import band, impedance_ratio
 
-    plt = _pyplot()
     w = band(scenario, 2000)
     f = w / (2 * np.pi)
-    fig, (mag, phase) = plt.subplots(2, 1, figsize=(9, 6), sharex=True, constrained_layout=True)
+    fig = new_figure((9, 6))
+    mag, phase = fig.subplots(2, 1, sharex=True)
     for name in ("continuous", "sampled"):
         r = impedance_ratio(Chain.from_scenario(scenario, name), w, ke)
         style = {"lw": 2.0 if name == model else 1.0, "ls": "-" if name == model else "--"}
@@ -130,11 +133,11 @@ def plot_identify(scenario: Scenario, report: dict, path: str | Path | None = No
     """Bode plot of the four measured hybrid entries against both models."""
     from telepass.analysis.identify import measured_array
 
-    plt = _pyplot()
     f = np.array(report["frequencies"])
     fine = np.geomspace(f[0], f[-1], 400)
     h = measured_array(report)
-    fig, axes = plt.subplots(2, 4, figsize=(13, 5.5), sharex=True, constrained_layout=True)
+    fig = new_figure((13, 5.5))
+    axes = fig.subplots(2, 4, sharex=True)
     models = {m: hybrid(Chain.from_scenario(scenario, m), 2 * np.pi * fine)
               for m in ("continuous", "sampled")}
     for k, (i, j) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):

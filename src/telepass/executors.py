@@ -14,8 +14,11 @@ import itertools
 import logging
 import os
 import re
+import signal
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+from contextlib import contextmanager
 from typing import Any
 
 from telepass.errors import ScenarioError
@@ -80,6 +83,7 @@ class DaskExecutor:
         self._client: Any = None
         self._cluster: Any = None
         self._depth = 0
+        self._log_level: int | None = None
         if address.startswith("local:"):
             count = address.removeprefix("local:")
             if not (count.isascii() and count.isdigit()
@@ -104,9 +108,14 @@ class DaskExecutor:
 
         try:
             if self.address.startswith("local:"):
-                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                             processes=True, dashboard_address=None,
-                                             host="127.0.0.1", silence_logs=logging.ERROR)
+                with _workers_ignore_interrupts():
+                    # silence_logs: the workers' own log (a chunk cancelled by Ctrl-C, a
+                    # heartbeat cut short by the closing scheduler) stays off the terminal; a
+                    # chunk that fails still raises its error here, through its future
+                    self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                                 processes=True, dashboard_address=None,
+                                                 host="127.0.0.1",
+                                                 silence_logs=logging.CRITICAL)
                 self._client = Client(self._cluster)
             else:
                 self._client = Client(self.address, timeout=CONNECT_TIMEOUT)
@@ -125,11 +134,16 @@ class DaskExecutor:
             self._close()
 
     def _close(self) -> None:
-        if self._client is not None:
-            self._client.close()
-        if self._cluster is not None:
-            self._cluster.close()
-        self._client = self._cluster = None
+        try:
+            if self._client is not None:
+                self._client.close()
+            if self._cluster is not None:
+                self._cluster.close()
+        finally:
+            self._client = self._cluster = None
+            if self._log_level is not None:  # as before a Ctrl-C
+                logging.getLogger("distributed").setLevel(self._log_level)
+                self._log_level = None
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
         from distributed import as_completed as dask_as_completed
@@ -147,6 +161,13 @@ class DaskExecutor:
                     futures.add(new)
                     finished.add(new)
                 yield future.result()
+        except KeyboardInterrupt:
+            # what the cancel and close below cut short (a result being gathered) is no
+            # news after Ctrl-C: distributed stays quiet until the cluster is closed
+            log = logging.getLogger("distributed")
+            self._log_level = log.level
+            log.setLevel(logging.CRITICAL)
+            raise
         finally:
             self._client.cancel(list(futures))
 
@@ -158,6 +179,21 @@ def _is_tcp_address(address: str) -> bool:
     """`tcp://host` or `tcp://host:port` with a port from 1 to 65535."""
     match = _TCP.fullmatch(address)
     return match is not None and (match["port"] is None or 1 <= int(match["port"]) <= 65535)
+
+
+@contextmanager
+def _workers_ignore_interrupts():
+    """Processes started inside inherit an ignored SIGINT: Ctrl-C (sent to the whole process
+    group) reaches this process alone, which stops the sweep and reports it in one line,
+    instead of every worker printing a traceback. (A Ctrl-C while they start is dropped.)"""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def make_executor(workers: int | None = None,

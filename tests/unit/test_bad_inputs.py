@@ -103,7 +103,7 @@ CASES = [
     (None, ["run", "paper", "--format", "gif"], "--format: unknown figure format 'gif'"),
     (None, ["run", "paper", "--set", "environment.segments.1.stiffness=1e12"],
      "environment.segments.1.stiffness: the plant mode"),
-    (None, ["design", "paper", "--ke-max", "0"], "--ke-max: must be a finite stiffness > 0"),
+    (None, ["design", "paper", "--ke-max", "inf"], "--ke-max: must be a finite stiffness > 0"),
     (None, ["design", "paper", "--ke-max", "-5"], "--ke-max: must be a finite stiffness > 0"),
     (None, ["sweep", "paper", "--grid", "controller.kp=1:2"], "--grid: controller.kp: expected"),
     (None, ["sweep", "paper", "--grid", "controller.kp=a:2:3"], "--grid: controller.kp: start"),

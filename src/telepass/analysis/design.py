@@ -15,6 +15,7 @@ import scipy.optimize
 
 from telepass.analysis.bounds import bep_bound
 from telepass.analysis.criteria import Verdict, bep, llewellyn, raisbeck
+from telepass.analysis.domain import check_analysable
 from telepass.analysis.sampled_passivity import sampled_passivity
 from telepass.analysis.twoport import MODELS, Chain
 from telepass.errors import ScenarioError
@@ -116,9 +117,13 @@ def design_report(scenario: Scenario, ke_max: float | None = None,
 
     if ke_max is None:
         ke_max = max(seg.stiffness for seg in scenario.environment.segments)
+        if ke_max == 0:
+            raise ScenarioError(f"scenario '{scenario.name}'", "environment.segments",
+                                "no wall to design for (every segment is 0 N/m); give --ke-max")
     if not (ke_max > 0 and math.isfinite(ke_max)):
         raise ScenarioError("--ke-max", None, f"must be a finite stiffness > 0 (got {ke_max})")
     check_model(model)
+    check_analysable(scenario)
     c = scenario.controller
     mu_lambda = c.position_scale * c.force_scale
     chain = Chain.from_scenario(scenario, model)
