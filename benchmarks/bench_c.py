@@ -22,7 +22,8 @@ import numpy as np
 import telepass
 from telepass.kernel import SIGNALS
 from telepass.loop import run_sites
-from telepass.simulate import _setpoint_table, site_inputs
+from telepass.setpoints import _cached_table
+from telepass.simulate import site_inputs
 from telepass.tdpc import resolve
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -65,7 +66,7 @@ def main() -> None:
     cached = median_seconds(lambda: telepass.simulate(sc, "extended"), args.repeat)
 
     def cold():
-        _setpoint_table.cache_clear()
+        _cached_table.cache_clear()
         telepass.simulate(sc, "extended")
 
     uncached = median_seconds(cold, args.repeat)

@@ -16,10 +16,10 @@ import time
 import numpy as np
 
 import telepass
-from telepass.kernel import SIGNALS, run_kernel
+from telepass.kernel import SIGNALS
 from telepass.loop import run_sites
 from telepass.metrics import run_summary
-from telepass.simulate import kernel_inputs, site_inputs
+from telepass.simulate import site_inputs
 from telepass.tdpc import resolve
 
 
@@ -42,15 +42,14 @@ def main() -> None:
           f"median of {args.repeat} after a warm-up")
     for preset in ("none", "standard", "extended-full", "extended"):
         options = resolve(sc.tdpc, preset)
-        fused, sites = kernel_inputs(sc, options), site_inputs(sc, options)
+        sites = site_inputs(sc, options)
         out = np.zeros((len(SIGNALS), sc.n_samples + 1))
-        old = median_seconds(lambda fused=fused, out=out: run_kernel(*fused, out), args.repeat)
         kernel = median_seconds(lambda sites=sites, out=out: run_sites(*sites, out), args.repeat)
         n_valid = run_sites(*sites, out)
         summary = median_seconds(lambda out=out, n=n_valid: run_summary(sc, out, n), args.repeat)
         whole = median_seconds(lambda preset=preset: telepass.simulate(sc, preset), args.repeat)
         print(f"  {preset:14s} simulate() {whole * 1e3:6.2f} ms   two-site loop {kernel * 1e3:6.2f}"
-              f" ms (fused kernel {old * 1e3:6.2f} ms)   metrics and verdicts "
+              f" ms   metrics and verdicts "
               f"{summary * 1e3:5.2f} ms")
     with tempfile.TemporaryDirectory() as out_dir:
         cmd = [sys.executable, "-m", "telepass", "run", "--tdpc", "extended", "--out", out_dir]

@@ -1,7 +1,7 @@
 """Many runs in one compiled call: the same kernel and metrics as `simulate`, without Python
 between runs and without keeping time series unless asked.
 
-Each run is computed by exactly the same compiled `run_kernel` and `summarise` as a single
+Each run is computed by exactly the same compiled `run_sites` and `summarise` as a single
 `simulate` call, on exactly the same inputs, so a run's numbers do not depend on which batch,
 thread, process or machine computed it.
 """

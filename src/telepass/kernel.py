@@ -1,33 +1,17 @@
-"""The compiled sampled-data loop: controller and TDPC at the sample rate, RK4 plant between.
+"""The plant of the compiled run: signal rows, port forces and the RK4 step over one period.
 
-Data in, arrays out: the build step (`telepass.simulate`) turns a scenario into the flat numbers
-below; nothing here touches a Python object. Sample k is at t_k = k / sample_rate (an integer
-clock). At sample k: positions (through the encoders: quantised if a resolution is set), true
-velocities, F_h and F_e (through the force sensors: with bias and noise if set) are sampled;
-velocities for the controller are backward differences of the measured positions (or the true
-velocities); the balance takes the period [t_{k-1}, t_k) into account (eq. 7, with the forces
-applied from k-1); new commands and the damper forces are computed, saturated at the actuator
-limit if one is set, and held over [t_k, t_{k+1}). The output rows are the physical (true)
-positions and forces; F_m and F_s are the controller's commands before saturation.
+Data in, arrays out: the build step (`telepass.simulate`) turns a scenario into flat numbers;
+nothing here touches a Python object. The sites and the channel that compose a sample around
+this step are in `telepass.sites` and `telepass.loop`, which state the timing convention. The
+output rows are the physical (true) positions and forces.
 """
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
 from numba import njit
 
-from telepass.controllers import controller_forces
 from telepass.models import device_acceleration, human_force, stiffness_at, wall_force
 from telepass.setpoints import setpoint_stage
-from telepass.tdpc import (
-    actuator_energy,
-    balance_update,
-    kinetic_coenergy,
-    modulated_damping,
-    viscous_dissipation,
-)
 
 # Rows of the output array, one value per sample.
 SIGNALS = ("q_m", "q_s", "v_m", "v_s", "F_h", "F_m", "F_s", "F_e", "F_pas", "F_pas_s", "H",
@@ -99,115 +83,3 @@ def _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp, sample_rat
         x_d, xdot_d = xd_end, xdotd_end
     x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7] = q_m, v_m, q_s, v_s, W_m, W_s, W_h, W_e
     return x_d, xdot_d
-
-
-@njit(cache=True, inline="always")
-def _quantise(q, resolution):
-    """An encoder reading: q rounded to the nearest multiple of `resolution` (0: exact)."""
-    return resolution * np.round(q / resolution) if resolution > 0.0 else q
-
-
-@njit(cache=True, inline="always")
-def _saturate(F, max_force):
-    return max(-max_force, min(max_force, F))
-
-
-@njit(cache=True)
-def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, noise,
-               sample_rate, n_periods, n_sub, velocity_mode, out):
-    """Simulate samples k = 0 .. n_periods into `out` (len(SIGNALS) x n_periods+1).
-
-    dev = (M_m, B_m, M_s, B_s); q0 = (q_m, q_s) at rest; human = (K_h, B_h, *the set-point's
-    `telepass.setpoints.setpoint_parameters`); sp = set-point and rate (2 x
-    n_periods*2*n_sub+1) at t = i T / (2 n_sub), or None to compute them from `human` (a
-    separate compilation, the same numbers bit for bit); wall = (q_w, B_e); starts/stiffs =
-    stiffness schedule; G = 2x6 controller gains;
-    tdpc = `telepass.tdpc.kernel_parameters`; hardware = (encoder resolution, force-sensor
-    bias, actuator force limit); noise = force-sensor noise on (F_h, F_e) per sample, shape
-    (2, n_periods+1), or (2, 0) for none.
-    Returns the number of valid samples (less than n_periods+1 when the run diverged).
-    """
-    T = 1.0 / sample_rate
-    x = np.zeros(N_STATE)
-    x[0] = q0[0]
-    x[2] = q0[1]
-    enabled = tdpc[0] != 0.0
-    dynamics = tdpc[1] != 0.0
-    diss_m = int(tdpc[2])
-    diss_s = int(tdpc[3])
-    scale, alpha, d_max_m, d_max_s = tdpc[4], tdpc[5], tdpc[6], tdpc[7]
-    slave_damper = tdpc[8] != 0.0
-    resolution, bias, max_force = hardware[0], hardware[1], hardware[2]
-    noisy = noise.shape[1] > 0
-    M_m, B_m, M_s, B_s = dev[0], dev[1], dev[2], dev[3]
-
-    x_d, xdot_d = setpoint_stage(sp, human, 0, n_sub, sample_rate)
-    H = 0.0
-    q_m_prev, q_s_prev = _quantise(x[0], resolution), _quantise(x[2], resolution)
-    vm_prev, vs_prev = 0.0, 0.0  # velocity estimates at k-1 (at rest before the run)
-    Fm_held, Fs_held = 0.0, 0.0  # actuator forces applied over the previous period
-    for k in range(n_periods + 1):
-        t = k / sample_rate
-        q_m, v_m, q_s, v_s = x[0], x[1], x[2], x[3]
-        if not (math.isfinite(q_m) and math.isfinite(q_s) and math.isfinite(v_m)
-                and math.isfinite(v_s)) or max(abs(q_m), abs(q_s), abs(v_m),
-                                               abs(v_s)) > DIVERGENCE_LIMIT:
-            return k
-        F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, human, wall, starts, stiffs, x_d,
-                                xdot_d)
-        # What the controller measures: encoder readings and force-sensor readings.
-        qm_meas, qs_meas = _quantise(q_m, resolution), _quantise(q_s, resolution)
-        Fh_meas, Fe_meas = F_h + bias, F_e + bias
-        if noisy:
-            Fh_meas += noise[0, k]
-            Fe_meas += noise[1, k]
-        if velocity_mode == VELOCITY_MEASURED or k == 0:
-            vm_est = v_m if velocity_mode == VELOCITY_MEASURED else 0.0
-            vs_est = v_s if velocity_mode == VELOCITY_MEASURED else 0.0
-        else:
-            vm_est = (qm_meas - q_m_prev) * sample_rate
-            vs_est = (qs_meas - q_s_prev) * sample_rate
-
-        if enabled and k > 0:
-            dq_m = qm_meas - q_m_prev
-            dq_s = qs_meas - q_s_prev
-            H = balance_update(
-                H,
-                actuator_energy(Fm_held, dq_m),
-                actuator_energy(Fs_held, dq_s),
-                kinetic_coenergy(M_m, vm_est) - kinetic_coenergy(M_m, vm_prev),
-                kinetic_coenergy(M_s, vs_est) - kinetic_coenergy(M_s, vs_prev),
-                viscous_dissipation(B_m, dq_m, T),
-                viscous_dissipation(B_s, dq_s, T),
-                dynamics, diss_m, diss_s, scale,
-            )
-        F_m, F_s = controller_forces(G, qm_meas, qs_meas, vm_est, vs_est, Fh_meas, Fe_meas)
-        F_pas = -modulated_damping(H, alpha, d_max_m) * vm_est if enabled else 0.0
-        F_pas_s = (-modulated_damping(H, alpha, d_max_s) * vs_est
-                   if enabled and slave_damper else 0.0)
-
-        out[Q_M, k] = q_m
-        out[Q_S, k] = q_s
-        out[V_M, k] = v_m
-        out[V_S, k] = v_s
-        out[F_H, k] = F_h
-        out[F_M, k] = F_m
-        out[F_S, k] = F_s
-        out[F_E, k] = F_e
-        out[F_PAS, k] = F_pas
-        out[F_PAS_S, k] = F_pas_s
-        out[H_ROW, k] = H
-        out[W_M, k] = x[4]
-        out[W_S, k] = x[5]
-        out[W_H, k] = x[6]
-        out[W_E, k] = x[7]
-
-        q_m_prev, q_s_prev = qm_meas, qs_meas
-        vm_prev, vs_prev = vm_est, vs_est
-        # The TDPC books the force the actuator really applies (after saturation).
-        Fm_held = _saturate(F_m + F_pas, max_force)
-        Fs_held = _saturate(F_s + F_pas_s, max_force)
-        if k < n_periods:
-            x_d, xdot_d = _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp,
-                                      sample_rate, x_d, xdot_d, Fm_held, Fs_held)
-    return n_periods + 1

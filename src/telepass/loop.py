@@ -80,7 +80,7 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, dev, q0, hu
     m_initial/s_initial: the packet each site holds of the other before the first arrives
     (master's packet as seen by the slave, and the slave's as seen by the master);
     received_f/received_b: the channel's tables (`telepass.channel`), or empty for the
-    ideal channel. The plant arguments are those of `telepass.kernel.run_kernel` (`sp` the
+    ideal channel. The plant arguments are those `telepass.simulate.kernel_inputs` builds (`sp` the
     set-point table, or None to compute the set-point from `human`).
     Returns the number of valid samples (less than n_periods+1 when the run diverged).
     """

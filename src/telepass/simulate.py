@@ -97,7 +97,8 @@ def site_inputs(scenario: Scenario, options) -> tuple:
 
 
 def kernel_inputs(scenario: Scenario, options) -> tuple:
-    """The flat arguments of `run_kernel` (all but the output array)."""
+    """The flat plant, controller and sensor numbers of a run (`site_inputs` takes its plant
+    part; the fused reference kernel in tests/ takes them all)."""
     m, s, h, env = scenario.master, scenario.slave, scenario.human, scenario.environment
     n_sub = run_substeps(scenario)
     velocity = VELOCITY_MEASURED if scenario.sensors.velocity == "measured" else VELOCITY_BACKWARD

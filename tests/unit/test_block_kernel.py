@@ -1,15 +1,17 @@
 """The two-site loop (telepass.loop) against the previous fused kernel, bit for bit.
 
-`telepass.kernel.run_kernel` is the kernel every earlier result came from; on the ideal channel
-the loop of two sites must reproduce it exactly, for every preset, controller and hardware
-effect, and also when the channel's table is written out (a delay that rounds to 0 samples).
+`tests.reference_kernel.run_kernel` is the kernel every earlier result came from; on the
+ideal channel the loop of two sites must reproduce it exactly, for every preset, controller and
+hardware effect, and also when the channel's table is written out (a delay that rounds to 0
+samples).
 """
 
 import numpy as np
 import pytest
+from tests.reference_kernel import run_kernel
 
 import telepass
-from telepass.kernel import SIGNALS, run_kernel
+from telepass.kernel import SIGNALS
 from telepass.loop import run_sites
 from telepass.simulate import kernel_inputs, site_inputs
 from telepass.tdpc import PRESETS, resolve

@@ -2,9 +2,10 @@
 
 import numpy as np
 import pytest
+from tests.reference_kernel import run_kernel
 
 import telepass
-from telepass.kernel import SIGNALS, run_kernel
+from telepass.kernel import SIGNALS
 from telepass.setpoints import setpoint_table
 from telepass.simulate import kernel_inputs, plant_substeps
 from telepass.tdpc import resolve

@@ -5,10 +5,11 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from tests.reference_kernel import run_kernel
 
 import telepass
 from telepass import setpoints
-from telepass.kernel import SIGNALS, run_kernel
+from telepass.kernel import SIGNALS
 from telepass.scenario import ConstantSetpoint, SineSetpoint
 from telepass.setpoints import (
     TABLE_MAX_BYTES,
