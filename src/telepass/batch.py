@@ -20,7 +20,7 @@ from telepass.metrics import row_length, summarise, summary_parameters
 from telepass.scenario import Scenario
 from telepass.setpoints import sample_setpoints
 from telepass.simulate import site_inputs
-from telepass.sites import Packet, initial_state, site_from_row, site_row
+from telepass.sites import at_rest, initial_state, site_from_row, site_row
 from telepass.tdpc import resolve
 
 N_SIGNALS = len(SIGNALS)
@@ -50,8 +50,7 @@ def run_batch(masters, slaves, q0_read, dev, q0, human, sp_tables, sp_index, sp_
         width = min(received_f.shape[1], n + 1)
         qm0, qs0 = q0_read[r, 0], q0_read[r, 1]
         sites = (site_from_row(masters[r]), site_from_row(slaves[r]), initial_state(qm0),
-                 initial_state(qs0), Packet(qm0, 0.0, 0.0, 0.0, 0.0, 0.0),
-                 Packet(qs0, 0.0, 0.0, 0.0, 0.0, 0.0), dev[r], q0[r], human[r])
+                 initial_state(qs0), at_rest(qm0), at_rest(qs0), dev[r], q0[r], human[r])
         rest = (wall[r], seg_starts, stiffs[r, :n_segs[r]], noise[r], received_f[r, :width],
                 received_b[r, :width], n, n_sub[r], out)
         if sp_width[r] > 0:

@@ -18,6 +18,7 @@ from __future__ import annotations
 from telepass.contact import PRESS_FIELDS
 from telepass.errors import ScenarioError
 from telepass.kernel import SIGNALS
+from telepass.loop import PACKET_FIELDS
 from telepass.metrics import press_capacity
 from telepass.scenario import Scenario
 from telepass.setpoints import table_bytes
@@ -37,7 +38,7 @@ def run_bytes(scenario: Scenario, n_sub: int) -> dict[str, int]:
         "noise": 2 * samples * FLOAT if noisy else 0,
         "setpoint": table_bytes(scenario.n_samples, n_sub),
         # a delayed channel: two directions' tables (received, arrival) and packet histories
-        "channel": 0 if scenario.channel.ideal else 2 * (2 + 6) * samples * FLOAT,
+        "channel": 0 if scenario.channel.ideal else 2 * (2 + PACKET_FIELDS) * samples * FLOAT,
     }
 
 

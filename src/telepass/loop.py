@@ -22,6 +22,10 @@ from numba import njit
 
 from telepass.kernel import (
     DIVERGENCE_LIMIT,
+    E_IN_M,
+    E_IN_S,
+    E_OUT_M,
+    E_OUT_S,
     F_E,
     F_H,
     F_M,
@@ -29,9 +33,13 @@ from telepass.kernel import (
     F_PAS_S,
     F_S,
     H_ROW,
+    MARGIN_M,
+    MARGIN_S,
     N_STATE,
     Q_M,
     Q_S,
+    UNPAID_M,
+    UNPAID_S,
     V_M,
     V_S,
     W_E,
@@ -44,31 +52,36 @@ from telepass.kernel import (
 from telepass.setpoints import setpoint_stage
 from telepass.sites import Packet, command, sense
 
+PACKET_FIELDS = len(Packet._fields)  # a packet history row
+
 
 @njit(cache=True, inline="always")
 def _store(packets, k, p):
     row = packets[k]
     row[0], row[1], row[2], row[3], row[4], row[5] = p.q, p.v, p.F, p.dH, p.dK, p.dR
+    row[6], row[7] = p.E_in, p.E_need
 
 
 @njit(cache=True, inline="always")
 def _held(packets, index, previous, initial):
     """The packet a receiver holds: the newest received (`index`), its energy since the one
-    held before (`previous`) unless it is that one's direct successor; `initial` before any."""
+    held before (`previous`) unless it is that one's direct successor; `initial` before any.
+    The accumulated energies (E_in, E_need) are the newest packet's: they already count the
+    packets in between."""
     if index < 0:
         return initial
     row = packets[index]
     if index == previous:  # nothing new: the same readings, no new energy
-        return Packet(row[0], row[1], row[2], 0.0, 0.0, 0.0)
+        return Packet(row[0], row[1], row[2], 0.0, 0.0, 0.0, row[6], row[7])
     if index == previous + 1:
-        return Packet(row[0], row[1], row[2], row[3], row[4], row[5])
+        return Packet(row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7])
     # packets were skipped (lost or overtaken): their energy still counts
     dH = dK = dR = 0.0
     for j in range(max(previous + 1, 0), index + 1):
         dH += packets[j, 3]
         dK += packets[j, 4]
         dR += packets[j, 5]
-    return Packet(row[0], row[1], row[2], dH, dK, dR)
+    return Packet(row[0], row[1], row[2], dH, dK, dR, row[6], row[7])
 
 
 @njit(cache=True)
@@ -89,8 +102,8 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, dev, q0, hu
     x[0] = q0[0]
     x[2] = q0[1]
     ideal = received_f.shape[0] == 0
-    packets_m = np.zeros((0 if ideal else n_periods + 1, 6))
-    packets_s = np.zeros((0 if ideal else n_periods + 1, 6))
+    packets_m = np.zeros((0 if ideal else n_periods + 1, PACKET_FIELDS))
+    packets_s = np.zeros((0 if ideal else n_periods + 1, PACKET_FIELDS))
     held_m, held_s = -1, -1  # index of the packet each site holds of the other
     noisy = noise.shape[1] > 0
     rate = master.sample_rate
@@ -132,6 +145,14 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, dev, q0, hu
         out[W_S, k] = x[5]
         out[W_H, k] = x[6]
         out[W_E, k] = x[7]
+        out[E_IN_M, k] = m_state.E_in
+        out[E_OUT_M, k] = m_state.E_out
+        out[MARGIN_M, k] = m_state.margin
+        out[UNPAID_M, k] = m_state.unpaid
+        out[E_IN_S, k] = s_state.E_in
+        out[E_OUT_S, k] = s_state.E_out
+        out[MARGIN_S, k] = s_state.margin
+        out[UNPAID_S, k] = s_state.unpaid
         if k < n_periods:
             x_d, xdot_d = _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp, rate,
                                       x_d, xdot_d, m_state.F_held, s_state.F_held)

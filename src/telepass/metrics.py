@@ -42,12 +42,28 @@ from telepass.contact import (
     fit_add,
     press_table,
 )
-from telepass.kernel import F_E, F_H, F_PAS, F_PAS_S, H_ROW, Q_M, Q_S, V_M, V_S
+from telepass.kernel import (
+    F_E,
+    F_H,
+    F_PAS,
+    F_PAS_S,
+    H_ROW,
+    MARGIN_M,
+    MARGIN_S,
+    Q_M,
+    Q_S,
+    UNPAID_M,
+    UNPAID_S,
+    V_M,
+    V_S,
+)
 from telepass.scenario import Scenario
 
 # Row layout: the whole-run figures, then SEGMENT_FIELDS for each segment.
 RUN_FIELDS = ("energy_balance_min", "energy_balance_max", "damper_energy",
-              "position_tracking_rms", "diverged", "diverged_at")
+              "position_tracking_rms", "diverged", "diverged_at", "passivity_margin_min",
+              "unpaid_energy.master", "unpaid_energy.slave", "position_drift_rms",
+              "position_drift_final")
 PHASE_FIELDS = ("duration", "damper_energy", "damper_force_rms", "position_tracking_rms",
                 "felt_force_rms", "force_tracking_rms", "damper_share")
 SEGMENT_FIELDS = ("verdict", "press_count", "rebounds", "max_rebound", "contact_episodes",
@@ -70,13 +86,15 @@ UNITS = {"duration": "s", "damper_energy": "J", "damper_force_rms": "N", "max_pe
          "energy_balance_max": "J", "diverged_at": "s", "start": "s", "end": "s",
          "stiffness": "N/m", "contact_episodes": "1", "diverged": "1", "verdict": "1",
          "press_count": "1", "sent": "1", "lost": "1", "mean_delay": "s",
-         "max_delay": "s", "reordered": "1", "rebounds": "1", "max_rebound": "m", "non_finite": "1"}
+         "max_delay": "s", "reordered": "1", "rebounds": "1", "max_rebound": "m", "non_finite": "1",
+         "passivity_margin_min": "J", "unpaid_energy.master": "J", "unpaid_energy.slave": "J",
+         "position_drift_rms": "m", "position_drift_final": "m"}
 INTEGER_FIELDS = ("press_count", "rebounds", "contact_episodes")
 
 
 def metric_unit(name: str) -> str:
     """The unit of a flattened metric name such as `segments.1.free.damper_energy`."""
-    return UNITS[name.rsplit(".", 1)[-1]]
+    return UNITS.get(name) or UNITS[name.rsplit(".", 1)[-1]]
 
 
 def row_length(n_segments: int) -> int:
@@ -89,12 +107,17 @@ def press_capacity(n_samples: int) -> int:
 
 
 def summary_parameters(scenario: Scenario) -> np.ndarray:
-    """(sample_rate, q_w, mu, lam, *`telepass.contact.contact_parameters`) of a scenario;
-    q_w = -inf without a wall (`Environment.has_wall`): then nothing is ever in contact."""
+    """(sample_rate, q_w, mu, lam, D, *`telepass.contact.contact_parameters`) of a scenario;
+    q_w = -inf without a wall (`Environment.has_wall`): then nothing is ever in contact;
+    D: the forward channel's constant delay in samples (`telepass.channel.to_samples`)."""
+    from telepass.channel import to_samples
+
     c, env = scenario.controller, scenario.environment
     q_w = env.wall_position if env.has_wall else -math.inf
+    delay = float(to_samples(scenario.channel.direction("forward").delay,
+                             float(scenario.sample_rate)))
     return np.concatenate([[float(scenario.sample_rate), q_w, c.position_scale,
-                            c.force_scale], contact_parameters(scenario)])
+                            c.force_scale, delay], contact_parameters(scenario)])
 
 
 @njit(cache=True, nogil=True)
@@ -105,19 +128,20 @@ def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
     empty when unknown: presses are then split by the gap alone); `presses` has
     `press_capacity(n_valid)` rows or more. Returns the number of presses.
     """
-    sample_rate, q_w, mu, lam = params[0], params[1], params[2], params[3]
+    sample_rate, q_w, mu, lam, delay = params[0], params[1], params[2], params[3], int(params[4])
     n_seg = starts.shape[0]
     diverged = n_valid < n_total
     row[:] = 0.0
     pushing = mu * x_d[:n_valid] < q_w  # the operator's intent, seen at the slave
     n_press = press_table(out[Q_S], out[V_S], out[Q_M], out[V_M], out[F_H], pushing, n_valid,
-                          diverged, sample_rate, q_w, starts, params[4:], presses)
+                          diverged, sample_rate, q_w, starts, params[5:], presses)
     # per segment and phase: sums of F_pas^2, |F_pas|^2 (master), F_h^2, e_q^2, e_F^2, count
     sums = np.zeros((n_seg, 2, 6))
     fit_A, fit_b = np.zeros((n_seg, 4, 4)), np.zeros((n_seg, 4))  # felt force, in contact
     first_contact = np.full(n_seg, -1)
     H_min, H_max = math.inf, -math.inf
     err2, n_free = 0.0, 0
+    margin_min, drift2, drift = math.inf, 0.0, 0.0
     seg = 0
     was_in_contact = False
     for k in range(n_valid):
@@ -159,6 +183,9 @@ def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
         row[2] += energy
         H_min = min(H_min, out[H_ROW, k])
         H_max = max(H_max, out[H_ROW, k])
+        margin_min = min(margin_min, out[MARGIN_M, k], out[MARGIN_S, k])
+        drift = mu * out[Q_M, max(k - delay, 0)] - q_s
+        drift2 += drift * drift
         was_in_contact = in_contact
     for i in range(n_press):
         p = presses[i]
@@ -187,6 +214,11 @@ def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
     row[3] = math.sqrt(err2 / n_free) if n_free else 0.0
     row[4] = 1.0 if diverged else 0.0
     row[5] = n_valid / sample_rate if diverged else math.nan
+    if n_valid:
+        row[6] = margin_min
+        row[7], row[8] = out[UNPAID_M, n_valid - 1], out[UNPAID_S, n_valid - 1]
+        row[9] = math.sqrt(drift2 / n_valid)
+        row[10] = drift
     return n_press
 
 
@@ -209,6 +241,7 @@ def metrics_dict(row: np.ndarray, scenario: Scenario,
     run: dict[str, Any] = {name: _clean(v, name, flags)
                            for name, v in zip(RUN_FIELDS, row[:_N_RUN].tolist(), strict=True)}
     run["diverged"] = bool(run["diverged"])
+    run["unpaid_energy"] = {port: run.pop(f"unpaid_energy.{port}") for port in ("master", "slave")}
     env, c = scenario.environment, scenario.controller
     ends = [seg.start for seg in env.segments[1:]] + [scenario.duration]
     segments = []

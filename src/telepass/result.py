@@ -9,54 +9,43 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from telepass.kernel import SIGNALS
 from telepass.scenario import Scenario
+from telepass.signals import SIGNALS, UNITS
 from telepass.tdpc import TdpcOptions
 
 if TYPE_CHECKING:
     import xarray as xr
     from matplotlib.figure import Figure
 
-UNITS = {"t": "s", "q_m": "m", "q_s": "m", "v_m": "m/s", "v_s": "m/s", "F_h": "N", "F_m": "N",
-         "F_s": "N", "F_e": "N", "F_pas": "N", "F_pas_s": "N", "H": "J", "W_m": "J", "W_s": "J",
-         "W_h": "J", "W_e": "J"}
-
-
 CSV_BLOCK = 65_536  # rows turned into text at once
 
 
 @dataclass
 class Result:
-    """Arrays of one run, sample k at t[k] = k / sample_rate.
+    """Arrays of one run, sample k at t[k] = k / sample_rate, one per signal of
+    `telepass.signals.TABLE` (which says what each is), read as attributes: `result.q_m`.
 
-    q_*, v_*: sampled positions and true velocities; F_h, F_e: human and environment forces at
-    t_k; F_m, F_s: controller commands held over [t_k, t_k+1) (the master actuator applies
-    F_m + F_pas); F_pas, F_pas_s: modulated damper forces (eq. 16) at the master and, with
-    `damper_location = "both"`, at the slave; H: monitored balance after period k;
-    W_*: work done on the devices up to t_k by the master/slave actuators, human, environment,
-    integrated in the plant independently of the TDPC bookkeeping.
+    q_*, v_*: true positions and velocities; F_h, F_e: human and environment forces at t_k;
+    F_m, F_s: controller commands held over [t_k, t_k+1) (the actuators apply F_m + F_pas and
+    F_s + F_pas_s); H: monitored balance after period k; W_*: work done on the devices up to
+    t_k by the master/slave actuators, human, environment, integrated in the plant
+    independently of the TDPC bookkeeping; E_in_*, E_out_*, margin_*, unpaid_*: each port's
+    observer (`telepass.ports`).
     """
 
     scenario: Scenario
     tdpc: TdpcOptions
     t: np.ndarray
-    q_m: np.ndarray
-    q_s: np.ndarray
-    v_m: np.ndarray
-    v_s: np.ndarray
-    F_h: np.ndarray
-    F_m: np.ndarray
-    F_s: np.ndarray
-    F_e: np.ndarray
-    F_pas: np.ndarray
-    F_pas_s: np.ndarray
-    H: np.ndarray
-    W_m: np.ndarray
-    W_s: np.ndarray
-    W_h: np.ndarray
-    W_e: np.ndarray
+    series: dict[str, np.ndarray]
     diverged: bool = False
     metrics: dict[str, Any] = field(default_factory=dict)
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        series = self.__dict__.get("series", {})
+        if name in series:
+            return series[name]
+        raise AttributeError(f"{type(self).__name__!r} has no attribute {name!r} (signals: "
+                             f"{', '.join(SIGNALS)})")
 
     @classmethod
     def from_kernel(cls, scenario: Scenario, tdpc: TdpcOptions, out: np.ndarray,
@@ -64,14 +53,14 @@ class Result:
         from telepass.metrics import kernel_metrics
 
         n_total = out.shape[1]
-        arrays = {name: out[i, :n_valid].copy() for i, name in enumerate(SIGNALS)}
+        series = {name: out[i, :n_valid].copy() for i, name in enumerate(SIGNALS)}
         t = np.arange(n_valid) / scenario.sample_rate
-        return cls(scenario=scenario, tdpc=tdpc, t=t, diverged=n_valid < n_total,
-                   metrics=kernel_metrics(scenario, out, n_valid), **arrays)
+        return cls(scenario=scenario, tdpc=tdpc, t=t, series=series,
+                   diverged=n_valid < n_total, metrics=kernel_metrics(scenario, out, n_valid))
 
     def arrays(self) -> dict[str, np.ndarray]:
         """All time series by name, `t` first."""
-        return {"t": self.t, **{name: getattr(self, name) for name in SIGNALS}}
+        return {"t": self.t, **self.series}
 
     def to_csv(self, path: str | Path) -> Path:
         """Write the time series as CSV with a header row `name [unit]`."""

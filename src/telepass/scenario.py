@@ -48,7 +48,8 @@ Representable = Annotated[float, Field(gt=0), AfterValidator(_invertible),
                           AfterValidator(_squarable)]
 
 PRESET_NAMES = ("none", "standard", "extended-full", "extended", "extended-conservative")
-Preset = Literal["none", "standard", "extended-full", "extended", "extended-conservative"]
+Preset = Literal["none", "standard", "extended-full", "extended", "extended-conservative",
+                 "delayed", "delayed-extended"]
 Dissipation = Literal["always", "when-negative", "never"]
 
 
@@ -141,6 +142,9 @@ class Tdpc(_Strict):
     master_dissipation: Dissipation | None = None
     slave_dissipation: Dissipation | None = None
     energy_scaling: bool | None = None
+    # 1/s, per-port presets: the slave's passivated reference is pulled back towards the
+    # received master position at this rate, inside the passivated flow (0: off)
+    drift_gain: NonNegative = 0.0
 
 
 class Sensors(_Strict):

@@ -16,7 +16,7 @@ from telepass.loop import run_sites
 from telepass.result import Result
 from telepass.scenario import Scenario
 from telepass.setpoints import setpoint_parameters, setpoint_table
-from telepass.sites import Packet, initial_state, quantise, site_parameters
+from telepass.sites import at_rest, initial_state, quantise, site_parameters
 from telepass.tdpc import kernel_parameters, resolve
 
 # Largest (rate x RK4 step): keeps the plant integration accurate, far inside RK4's stability.
@@ -90,9 +90,7 @@ def site_inputs(scenario: Scenario, options) -> tuple:
      _) = kernel_inputs(scenario, options)
     master, slave = site_parameters(scenario, options)
     qm0, qs0 = quantise(q0[0], hardware[0]), quantise(q0[1], hardware[0])
-    at_rest_m, at_rest_s = Packet(qm0, 0.0, 0.0, 0.0, 0.0, 0.0), Packet(qs0, 0.0, 0.0, 0.0, 0.0,
-                                                                         0.0)
-    return (master, slave, initial_state(qm0), initial_state(qs0), at_rest_m, at_rest_s, dev,
+    return (master, slave, initial_state(qm0), initial_state(qs0), at_rest(qm0), at_rest(qs0), dev,
             q0, human, sp, wall, starts, stiffs, noise, *channel_tables(scenario), n, n_sub)
 
 

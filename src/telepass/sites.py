@@ -15,6 +15,9 @@ sees the other's measurement of the same sample (as one controller computing bot
 
 Both sites keep the same single balance from the same increments, so on the ideal channel
 their copies are equal bit for bit; over a delayed channel each balances what it knows.
+Every run also observes each port on its own (`telepass.ports`: E_in, E_out, margin, unpaid);
+under the per-port presets (`delayed`, `delayed-extended`) those observers drive the passivity
+controllers in place of the single balance.
 
 Parameters, states and packets are small immutable records (NamedTuples): compiled code keeps
 them in registers, and a real-time loop can call the same functions one sample at a time.
@@ -22,11 +25,14 @@ them in registers, and a real-time loop can call the same functions one sample a
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
+from telepass.errors import ScenarioError
+from telepass.ports import master_damping, observe, slave_correction, split
 from telepass.tdpc import (
     actuator_energy,
     balance_update,
@@ -57,6 +63,10 @@ class SiteParams(NamedTuple):
     alpha: float  # eq. (16) gain
     max_damping: float  # Ns/m, this site's damper limit
     damper: bool  # this site has a modulated damper
+    per_port: bool  # the per-port observer drives this site's passivity controller
+    drift_gain: float  # 1/s, per-port slave: pull of its reference back to the master
+    sensitivity: float  # N s/m, per-port slave: g_q T + g_v of its row (`ports.slave_correction`)
+    rx_scale: float  # energy received from the other site, in this site's units (eq. 15)
 
 
 class Packet(NamedTuple):
@@ -68,6 +78,8 @@ class Packet(NamedTuple):
     dH: float  # J, eq. (7) at the site's actuator
     dK: float  # J, eq. (11) change of the device's kinetic co-energy
     dR: float  # J, eq. (12) friction of the device
+    E_in: float = 0.0  # J, the site's input energy so far (`telepass.ports`)
+    E_need: float = 0.0  # J, its output energy so far less its credits, plus what it refused
 
 
 class SiteState(NamedTuple):
@@ -76,12 +88,28 @@ class SiteState(NamedTuple):
     F_held: float  # N, the actuator force held over the current period
     H: float  # J, this site's copy of the monitored balance
     first: bool  # no sample taken yet
+    E_in: float = 0.0  # J, the port's observer (`telepass.ports`): input energy
+    E_out: float = 0.0  # J, output energy
+    credit: float = 0.0  # J, friction credited
+    margin: float = 0.0  # J
+    unpaid: float = 0.0  # J
+    received: float = 0.0  # J, the largest E_in received from the other site
+    needed: float = 0.0  # J, the largest E_need received from the other site
+    delta: float = 0.0  # m (master units), per-port slave: received master position - reference
+    refused: float = 0.0  # J, per-port slave: predicted output its controller refused so far
 
 
 @njit(cache=True)
 def initial_state(q0_measured):
     """At rest before the run, reading `q0_measured`."""
-    return SiteState(q0_measured, 0.0, 0.0, 0.0, True)
+    return SiteState(q0_measured, 0.0, 0.0, 0.0, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                     0.0)
+
+
+@njit(cache=True)
+def at_rest(q0_measured):
+    """The packet a site holds of the other before the first arrives: at rest, no energy."""
+    return Packet(q0_measured, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 @njit(cache=True, inline="always")
@@ -112,28 +140,63 @@ def sense(p, s, q, v, F, noise):
     else:
         v_est = (q_meas - s.q_prev) * p.sample_rate
     dq = q_meas - s.q_prev
-    return Packet(q_meas, v_est, F_meas, actuator_energy(s.F_held, dq),
+    dH = actuator_energy(s.F_held, dq)
+    E_in, E_out = split(s.E_in, s.E_out, dH)
+    return Packet(q_meas, v_est, F_meas, dH,
                   kinetic_coenergy(p.mass, v_est) - kinetic_coenergy(p.mass, s.v_prev),
-                  viscous_dissipation(p.damping, dq, 1.0 / p.sample_rate))
+                  viscous_dissipation(p.damping, dq, 1.0 / p.sample_rate), E_in,
+                  E_out - s.credit + s.refused)
 
 
 @njit(cache=True)
 def command(p, s, own, other):
-    """Phase 2: (new state, command before saturation, damper force) of this site.
+    """Phase 2: (new state, command before its passivity controller, that controller's part).
 
     `own` is this site's packet of this sample, `other` the newest one received from the
-    other site. The force held over the next period is the saturated command plus damper.
+    other site. The force held over the next period is the saturated sum of the two.
     """
     m, sl = (own, other) if p.is_master else (other, own)
+    T = 1.0 / p.sample_rate
     H = s.H
-    if p.tdpc and not s.first:
+    if p.tdpc and not p.per_port and not s.first:
         H = balance_update(H, m.dH, sl.dH, m.dK, sl.dK, m.dR, sl.dR, p.dynamics, p.diss_m,
                            p.diss_s, p.scale)
+    # this port's observer (`telepass.ports`), kept in every run
+    received = max(s.received, other.E_in)
+    needed = max(s.needed, other.E_need)
+    credit, margin, unpaid = observe(p.rx_scale * received, s.credit, s.E_out,
+                                     max(-own.dH, 0.0), own.dR,
+                                     p.diss_m if p.is_master else p.diss_s, s.unpaid)
     g = p.gains
-    F = g[0] * m.q + g[1] * sl.q + g[2] * m.v + g[3] * sl.v
+    delta = s.delta
+    correction = 0.0
+    q_other, v_other = other.q, other.v
+    if p.per_port and not p.is_master:  # the slave's reference of the master
+        correction = -p.drift_gain * delta
+        q_other = other.q - (delta + T * correction)
+        v_other = other.v - correction
+    q_m, v_m = (m.q, m.v) if p.is_master else (q_other, v_other)
+    q_s, v_s = (q_other, v_other) if p.is_master else (sl.q, sl.v)
+    F = g[0] * q_m + g[1] * q_s + g[2] * v_m + g[3] * v_s
     F += g[4] * m.F + g[5] * sl.F
-    F_pas = -modulated_damping(H, p.alpha, p.max_damping) * own.v if p.damper else 0.0
-    return SiteState(own.q, own.v, saturate(F + F_pas, p.max_force), H, False), F, F_pas
+    F_pas = 0.0
+    refused = s.refused
+    if p.per_port and p.is_master:
+        harvest = own.E_in - p.rx_scale * needed
+        H = harvest
+        F_pas = -master_damping(F, own.v, T, margin, harvest, p.alpha, p.max_damping) * own.v
+    elif p.per_port:
+        F_pc, extra = slave_correction(F, own.v, T, margin, p.sensitivity)
+        F_pas = F_pc - F
+        refused += (F - F_pc) * own.v * T  # >= 0: the output it did not allow
+        correction += extra
+        delta += T * correction
+    elif p.damper:
+        F_pas = -modulated_damping(H, p.alpha, p.max_damping) * own.v
+    state = SiteState(own.q, own.v, saturate(F + F_pas, p.max_force), H, False, own.E_in,
+                      s.E_out + max(-own.dH, 0.0), credit, margin, unpaid, received, needed,
+                      delta, refused)
+    return state, F, F_pas
 
 
 def site_parameters(scenario, options) -> tuple[SiteParams, SiteParams]:
@@ -144,21 +207,32 @@ def site_parameters(scenario, options) -> tuple[SiteParams, SiteParams]:
     G = gain_matrix(scenario.controller)
     tdpc = kernel_parameters(options, scenario)
     sensors = scenario.sensors
+    T = 1.0 / float(scenario.sample_rate)
+    sensitivity = float(G[1, 0] * T + G[1, 2])  # the slave row on the master's motion
+    if options.per_port and sensitivity == 0.0:
+        raise ScenarioError(f"scenario '{scenario.name}'", "controller.type",
+                            f"{scenario.controller.type!r} has no site split for the per-port "
+                            f"preset {options.preset!r}: its slave does not follow the master")
+    scale = float(tdpc[4])
     common = {
         "sample_rate": float(scenario.sample_rate), "resolution": sensors.position_resolution,
         "bias": sensors.force_bias, "noisy": sensors.force_noise > 0.0,
         "max_force": scenario.actuators.max_force or float("inf"),
         "velocity_measured": sensors.velocity == "measured", "tdpc": options.enabled,
         "dynamics": options.device_dynamics, "diss_m": int(tdpc[2]), "diss_s": int(tdpc[3]),
-        "scale": float(tdpc[4]), "alpha": float(tdpc[5]),
+        "scale": scale, "alpha": float(tdpc[5]), "per_port": options.per_port,
+        "drift_gain": options.drift_gain,
     }
     master = SiteParams(is_master=True, mass=scenario.master.mass,
                         damping=scenario.master.damping, gains=tuple(G[0].tolist()),
-                        max_damping=float(tdpc[6]), damper=options.enabled, **common)
+                        max_damping=float(tdpc[6]), damper=options.enabled,
+                        sensitivity=0.0, rx_scale=scale, **common)
     slave = SiteParams(is_master=False, mass=scenario.slave.mass,
                        damping=scenario.slave.damping, gains=tuple(G[1].tolist()),
                        max_damping=float(tdpc[7]),
-                       damper=options.enabled and options.damper_location == "both", **common)
+                       damper=options.enabled and options.damper_location == "both",
+                       sensitivity=sensitivity, rx_scale=1.0 / scale if scale else math.inf,
+                       **common)
     return master, slave
 
 
@@ -175,4 +249,5 @@ def site_from_row(r):
     """The inverse of `site_row`, inside compiled code."""
     return SiteParams(r[0] != 0.0, r[1], r[2], r[3], r[4], r[5], r[6] != 0.0, r[7],
                       r[8] != 0.0, (r[9], r[10], r[11], r[12], r[13], r[14]), r[15] != 0.0,
-                      r[16] != 0.0, int(r[17]), int(r[18]), r[19], r[20], r[21], r[22] != 0.0)
+                      r[16] != 0.0, int(r[17]), int(r[18]), r[19], r[20], r[21], r[22] != 0.0,
+                      r[23] != 0.0, r[24], r[25], r[26])

@@ -21,20 +21,31 @@ from telepass.scenario import Scenario, Tdpc
 NEVER, ALWAYS, WHEN_NEGATIVE = 0, 1, 2
 _DISSIPATION_CODES = {"never": NEVER, "always": ALWAYS, "when-negative": WHEN_NEGATIVE}
 
-# Each preset fixes the fine-grained options; None entries mean "no TDPC at all".
+# Each preset fixes the fine-grained options. `balance`: "single", the paper's one balance of
+# both actuators (eq. 8-15, `balance_update`); "per-port", the two-port approach for a delayed
+# channel (an observer and a passivity controller at each site, `telepass.ports`).
 PRESETS: dict[str, dict[str, object]] = {
-    "none": {"enabled": False, "device_dynamics": False, "master_dissipation": "never",
-             "slave_dissipation": "never", "energy_scaling": False},
-    "standard": {"enabled": True, "device_dynamics": False, "master_dissipation": "never",
-                 "slave_dissipation": "never", "energy_scaling": False},
-    "extended-full": {"enabled": True, "device_dynamics": True, "master_dissipation": "always",
-                      "slave_dissipation": "always", "energy_scaling": True},
-    "extended": {"enabled": True, "device_dynamics": True,
+    "none": {"enabled": False, "balance": "single", "device_dynamics": False,
+             "master_dissipation": "never", "slave_dissipation": "never",
+             "energy_scaling": False},
+    "standard": {"enabled": True, "balance": "single", "device_dynamics": False,
+                 "master_dissipation": "never", "slave_dissipation": "never",
+                 "energy_scaling": False},
+    "extended-full": {"enabled": True, "balance": "single", "device_dynamics": True,
+                      "master_dissipation": "always", "slave_dissipation": "always",
+                      "energy_scaling": True},
+    "extended": {"enabled": True, "balance": "single", "device_dynamics": True,
                  "master_dissipation": "when-negative", "slave_dissipation": "always",
                  "energy_scaling": True},
-    "extended-conservative": {"enabled": True, "device_dynamics": True,
+    "extended-conservative": {"enabled": True, "balance": "single", "device_dynamics": True,
                               "master_dissipation": "when-negative",
                               "slave_dissipation": "when-negative", "energy_scaling": True},
+    "delayed": {"enabled": True, "balance": "per-port", "device_dynamics": False,
+                "master_dissipation": "never", "slave_dissipation": "never",
+                "energy_scaling": False},
+    "delayed-extended": {"enabled": True, "balance": "per-port", "device_dynamics": False,
+                         "master_dissipation": "when-negative", "slave_dissipation": "always",
+                         "energy_scaling": True},
 }
 # The [tdpc] keys that refine a preset, in the order a label names them.
 REFINEMENTS = ("device_dynamics", "master_dissipation", "slave_dissipation", "energy_scaling")
@@ -46,6 +57,7 @@ class TdpcOptions:
 
     preset: str
     enabled: bool
+    balance: str
     device_dynamics: bool
     master_dissipation: str
     slave_dissipation: str
@@ -53,6 +65,11 @@ class TdpcOptions:
     alpha: float
     max_damping: float | str | None
     damper_location: str
+    drift_gain: float = 0.0
+
+    @property
+    def per_port(self) -> bool:
+        return self.enabled and self.balance == "per-port"
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)
@@ -62,13 +79,16 @@ class TdpcOptions:
         """What ran, as a name: the preset's, or `<preset>+<key>=<value>` per refined key.
 
         A key counts when it differs from the preset's own value (REFINEMENTS order), e.g.
-        `standard+device_dynamics=true`; `none` has no balance to refine and stays `none`.
+        `standard+device_dynamics=true`, then a per-port preset's drift gain if not 0; `none`
+        has no balance to refine and stays `none`.
         """
         own = PRESETS[self.preset]
         if not own["enabled"]:
             return self.preset
         changed = [f"{key}={_text(getattr(self, key))}" for key in REFINEMENTS
                    if getattr(self, key) != own[key]]
+        if self.per_port and self.drift_gain:
+            changed.append(f"drift_gain={self.drift_gain:g}")
         return "+".join([self.preset, *changed])
 
 
@@ -91,8 +111,13 @@ def resolve(section: Tdpc, preset: str | None = None) -> TdpcOptions:
             value = getattr(section, key)
             if value is not None:
                 options[key] = value
+    if options["balance"] == "per-port" and options["device_dynamics"]:
+        raise ScenarioError("[tdpc]", "device_dynamics",
+                            f"preset {name!r} balances each port on its own; crediting a "
+                            "device's kinetic co-energy across a delay has no passive form "
+                            "(README, Delayed channel)")
     return TdpcOptions(preset=name, alpha=section.alpha, max_damping=section.max_damping,
-                       damper_location=section.damper_location,
+                       damper_location=section.damper_location, drift_gain=section.drift_gain,
                        **options)  # type: ignore[arg-type]
 
 

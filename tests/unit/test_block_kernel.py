@@ -11,11 +11,13 @@ import pytest
 from tests.reference_kernel import run_kernel
 
 import telepass
-from telepass.kernel import SIGNALS
+from telepass.kernel import N_PAPER_SIGNALS, SIGNALS
 from telepass.loop import run_sites
 from telepass.simulate import kernel_inputs, site_inputs
 from telepass.tdpc import PRESETS, resolve
 
+# the paper's presets: the ones the fused kernel knows (the per-port ones are tested elsewhere)
+PAPER_PRESETS = [name for name, p in PRESETS.items() if p["balance"] == "single"]
 CASES = {
     "paper": [],
     "hardware": ["sensors.position_resolution=1e-4", "sensors.force_noise=0.3",
@@ -37,12 +39,12 @@ def _both(sc, preset):
 
 
 @pytest.mark.parametrize("case", CASES)
-@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("preset", PAPER_PRESETS)
 def test_the_ideal_channel_reproduces_the_fused_kernel_bit_for_bit(case, preset):
     sc = telepass.load_scenario("paper", ["duration=12", *CASES[case]])
     (n_old, old), (n_new, new) = _both(sc, preset)
     assert n_new == n_old
-    assert np.array_equal(new[:, :n_new], old[:, :n_old])
+    assert np.array_equal(new[:N_PAPER_SIGNALS, :n_new], old[:N_PAPER_SIGNALS, :n_old])
 
 
 def test_a_delay_below_half_a_sample_is_the_ideal_channel_written_out():
@@ -58,9 +60,9 @@ def test_a_delay_below_half_a_sample_is_the_ideal_channel_written_out():
 
 def test_free_space_scenario_too():
     sc = telepass.load_scenario("free-space")
-    for preset in PRESETS:
+    for preset in PAPER_PRESETS:
         (n_old, old), (n_new, new) = _both(sc, preset)
-        assert n_new == n_old and np.array_equal(new, old)
+        assert n_new == n_old and np.array_equal(new[:N_PAPER_SIGNALS], old[:N_PAPER_SIGNALS])
 
 
 def test_a_constant_delay_gives_each_site_the_other_sample_of_delay_ago():
@@ -82,12 +84,14 @@ def test_energy_of_skipped_packets_still_reaches_the_balance():
     from telepass.loop import _held
     from telepass.sites import Packet
 
-    packets = np.array([[0.0, 0.0, 0.0, 1.0, 2.0, 3.0],
-                        [0.1, 0.0, 0.0, 10.0, 20.0, 30.0],
-                        [0.2, 0.0, 0.0, 100.0, 200.0, 300.0]])
-    initial = Packet(-1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    # columns: q, v, F, dH, dK, dR, then the accumulated E_in and E_need
+    packets = np.array([[0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 1.0, 0.5],
+                        [0.1, 0.0, 0.0, 10.0, 20.0, 30.0, 11.0, 0.5],
+                        [0.2, 0.0, 0.0, 100.0, 200.0, 300.0, 111.0, 0.7]])
+    initial = Packet(-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     assert _held(packets, -1, -1, initial) == initial  # nothing has arrived yet
-    assert _held(packets, 1, 0, initial) == Packet(0.1, 0.0, 0.0, 10.0, 20.0, 30.0)
+    assert _held(packets, 1, 0, initial) == Packet(0.1, 0.0, 0.0, 10.0, 20.0, 30.0, 11.0, 0.5)
     held = _held(packets, 2, 0, initial)  # packet 1 was lost: its energy comes with 2
-    assert held == Packet(0.2, 0.0, 0.0, 110.0, 220.0, 330.0)
-    assert _held(packets, 2, 2, initial) == Packet(0.2, 0.0, 0.0, 0.0, 0.0, 0.0)  # held again
+    assert held == Packet(0.2, 0.0, 0.0, 110.0, 220.0, 330.0, 111.0, 0.7)  # accumulated: as sent
+    # held again: no new increments, the same accumulated energies
+    assert _held(packets, 2, 2, initial) == Packet(0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 111.0, 0.7)

@@ -20,20 +20,20 @@ simulate_module = importlib.import_module("telepass.simulate")  # not the functi
 def test_the_paper_run_needs_its_arrays_press_table_and_setpoint_table():
     sc = telepass.load_scenario("paper")  # 15001 samples, 2 RK4 steps per period
     assert run_bytes(sc, 2) == {
-        "output": 15 * 15001 * 8,
-        "result": 16 * 15001 * 8,
+        "output": 23 * 15001 * 8,
+        "result": 24 * 15001 * 8,
         "presses": (15001 // 2 + 1) * 13 * 8,
         "noise": 0,
         "setpoint": 2 * (15000 * 4 + 1) * 8,
         "channel": 0,  # the ideal channel has no tables
     }
-    assert (len(SIGNALS), len(PRESS_FIELDS)) == (15, 13)
+    assert (len(SIGNALS), len(PRESS_FIELDS)) == (23, 13)
 
 
 def test_a_delayed_channel_counts_its_tables_and_packets():
-    # per direction: received and arrival (int64) and the six-field packet history (float64)
+    # per direction: received and arrival (int64) and the packet history (float64)
     sc = telepass.load_scenario("paper", {"channel.delay": 0.05})
-    assert run_bytes(sc, 2)["channel"] == 2 * (2 + 6) * 15001 * 8
+    assert run_bytes(sc, 2)["channel"] == 2 * (2 + 8) * 15001 * 8  # 8 fields a packet
 
 
 def test_noise_is_counted_only_when_there_is_some():
@@ -57,10 +57,12 @@ def test_the_estimate_is_what_a_run_allocates():
 
 def test_a_run_over_the_limit_is_refused_with_what_it_would_need():
     sc = telepass.load_scenario("paper", {"duration": 1e5})  # 1e8 samples
+    # 428 B a sample: 23 signal rows and their 24 copies in the Result (t too) at 8 B, plus the
+    # 52 B of press table, set-point and noise the budget counts: 4.28e10 B = 39.9 GiB
     with pytest.raises(telepass.ScenarioError) as err:
         check_run_bytes(sc, 2)
     assert str(err.value) == ("scenario 'paper': duration: one run of 100000001 samples would "
-                              "need 27.9 GiB of memory (limit 2 GiB); shorten duration or lower "
+                              "need 39.9 GiB of memory (limit 2 GiB); shorten duration or lower "
                               "sample_rate")
 
 
@@ -79,7 +81,7 @@ def test_the_largest_run_accepted_is_the_last_within_the_limit():
             hi = mid
     assert sum(run_bytes(_at(lo), 2).values()) <= MAX_RUN_BYTES
     assert sum(run_bytes(_at(hi), 2).values()) > MAX_RUN_BYTES
-    assert 7.0e6 < lo < 7.5e6  # about two hours at 1 kHz: 292 bytes per sample
+    assert 4.9e6 < lo < 5.1e6  # about 84 minutes at 1 kHz: 428 bytes per sample
 
 
 class _CountingNumpy:
@@ -99,8 +101,8 @@ class _CountingNumpy:
 def test_simulate_refuses_before_allocating(monkeypatch):
     counting = _CountingNumpy()
     monkeypatch.setattr(simulate_module, "np", counting)
-    monkeypatch.setattr(budget, "MAX_RUN_BYTES", 10**6)  # the paper run needs 5.5 MB
-    with pytest.raises(telepass.ScenarioError, match=r"would need 0.00509 GiB .* 0.000931 GiB"):
+    monkeypatch.setattr(budget, "MAX_RUN_BYTES", 10**6)  # the paper run needs 7.4 MB
+    with pytest.raises(telepass.ScenarioError, match=r"would need 0.00687 GiB .* 0.000931 GiB"):
         telepass.simulate("paper", "none")
     assert counting.allocated == []
     monkeypatch.setattr(budget, "MAX_RUN_BYTES", 10**7)

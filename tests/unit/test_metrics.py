@@ -6,7 +6,19 @@ import numpy as np
 import pytest
 
 from telepass.contact import PRESS_FIELDS, VERDICTS
-from telepass.kernel import F_E, F_H, F_PAS, H_ROW, Q_M, Q_S, SIGNALS
+from telepass.kernel import (
+    F_E,
+    F_H,
+    F_PAS,
+    H_ROW,
+    MARGIN_M,
+    MARGIN_S,
+    Q_M,
+    Q_S,
+    SIGNALS,
+    UNPAID_M,
+    UNPAID_S,
+)
 from telepass.loading import load_scenario
 from telepass.metrics import RUN_FIELDS, SEGMENT_FIELDS, metrics_dict, row_length, summarise
 
@@ -20,16 +32,19 @@ F_PAS_ = [-1.0, -2.0, 0.0, -3.0, -4.0, -5.0]
 H_ = [0.0, -0.5, 0.2, 0.1, -0.3, 0.0]
 F_H_ = [-1.0, -2.0, -4.0, -1.0, -2.0, 0.0]  # the force felt is -F_h
 F_E_ = [0.0, 2.0, 4.0, 0.0, 2.0, 0.0]
-PARAMS = np.array([10.0, 0.0, 1.0, 0.5, 0.15, 0.05, 1e-6, 0.9])
+# (sample_rate, q_w, mu, lam, forward delay in samples, press_gap, rebound share, floor, ratio)
+PARAMS = np.array([10.0, 0.0, 1.0, 0.5, 0.0, 0.15, 0.05, 1e-6, 0.9])
 
 
-def _summary(n_valid=6):
+def _summary(n_valid=6, params=PARAMS, margins=None):
     out = np.zeros((len(SIGNALS), 6))
+    if margins is not None:
+        out[MARGIN_M], out[MARGIN_S], out[UNPAID_M], out[UNPAID_S] = margins
     out[Q_S], out[Q_M], out[F_PAS], out[H_ROW] = Q_S_, Q_M_, F_PAS_, H_
     out[F_H], out[F_E] = F_H_, F_E_
     row = np.zeros(row_length(2))
     presses = np.zeros((4, len(PRESS_FIELDS)))
-    n = summarise(out, n_valid, 6, np.array([0.0, 0.3]), PARAMS, np.zeros(0), row, presses)
+    n = summarise(out, n_valid, 6, np.array([0.0, 0.3]), params, np.zeros(0), row, presses)
     run = dict(zip(RUN_FIELDS, row[:len(RUN_FIELDS)], strict=True))
     width = len(SEGMENT_FIELDS)
     segs = [dict(zip(SEGMENT_FIELDS, row[len(RUN_FIELDS) + width * i:][:width], strict=True))
@@ -118,3 +133,21 @@ def test_metrics_dict_turns_undefined_values_into_null_and_flags_overflow():
     flagged = metrics_dict(row, sc)
     assert flagged["damper_energy"] is None and flagged["non_finite"] is True
     assert flagged["segments"][0]["verdict"] == "no-contact"
+
+
+def test_position_drift_compares_the_slave_with_the_master_one_delay_ago():
+    # one sample of forward delay, mu = 1: e(k) = q_m(k-1) - q_s(k), q_m(0) before the first:
+    # -0.1, 0.1, 0.21, -0.07, 0.16, -0.1 -> RMS sqrt(0.1046 / 6) = 0.13204, final -0.1
+    params = PARAMS.copy()
+    params[4] = 1.0
+    run, _, _ = _summary(params=params)
+    assert run["position_drift_rms"] == pytest.approx(math.sqrt(0.1046 / 6))
+    assert run["position_drift_final"] == pytest.approx(-0.1)
+
+
+def test_margin_and_unpaid_energy_of_both_ports():
+    margins = ([0.0, -0.1, 0.2, 0.3, 0.1, 0.0], [0.5, 0.4, -0.25, 0.0, 0.0, 0.1],
+               [0.0, 0.1, 0.1, 0.1, 0.1, 0.1], [0.0, 0.0, 0.25, 0.25, 0.25, 0.3])
+    run, _, _ = _summary(margins=margins)
+    assert run["passivity_margin_min"] == -0.25  # the slave's, at sample 2
+    assert (run["unpaid_energy.master"], run["unpaid_energy.slave"]) == (0.1, 0.3)  # final

@@ -1,0 +1,117 @@
+"""The two-port passivity approach for a delayed channel: an observer and a controller per port.
+
+The paper's single balance (eq. 8) adds the energies of both actuators of the *same* sample; over
+a delayed channel no site knows the other's present, and a damper at the master cannot stop the
+energy the slave generates during the delay. The remedy (Ryu, Artigas, Preusche, Mechatronics
+2010; Artigas et al., IROS 2011) observes each port against the energy the *other* port has put
+in, received late with the packets. telepass observes the same ports as the paper, the two
+actuators, and books each with eq. (7), the energy of the force the actuator really held over
+the period:
+
+    dH(k) = -F_held(k-1) (q(k) - q(k-1))      (> 0: the device put energy into the controller)
+    E_in(k)  = E_in(k-1)  + max(dH(k), 0)        E_out(k) = E_out(k-1) + max(-dH(k), 0)
+
+Both are non-decreasing; each packet carries its sender's E_in. A site's margin is what it has
+received (the newest packet's E_in; a late, lost or repeated packet only makes it smaller),
+plus the credits of its own device's friction (eq. 12, by the Section V-B strategy of the
+site), minus what it has put out:
+
+    W_m = s E_in_s,rx + C_m - E_out_m            W_s = E_in_m,rx / s + C_s - E_out_s
+
+with s = lam/mu under energy scaling (eq. 15, energies compared in master units), else 1.
+W_m >= 0 and W_s >= 0 at every sample imply E_out_m + s E_out_s <= E_in_m + s E_in_s + credits:
+the controller and the channel together generate nothing, whatever the delays.
+
+At both actuators the controller outputs a force (impedance causality), so both passivity
+controllers decide a force for the next period; they do it before that period's energy can be
+measured, on the prediction dq ~ v T (v the site's velocity estimate):
+
+- master (impedance type): a damper -d v_m on the master's command. Its damping is the harvest
+  damping, eq. (16) on the balance E_in_m - s (E_out_s - C_s)_rx (the master takes from the
+  operator the energy the slave has spent beyond what it was given, so that a position-force
+  chain, whose master receives nothing in free space, can pay for the slave's motion), plus
+  what makes the predicted output F v T no larger than max(W_m, 0); at most `max_damping`.
+- slave (admittance type): it modifies the velocity of its reference of the master, v_ref =
+  v_m,rx - c, whose position q_ref = q_m,rx - delta integrates the change (delta += T c), so
+  that the predicted output F_s v_s T is no larger than max(W_s, 0). With `drift_gain` K_d the
+  nominal correction c = -K_d delta pulls the reference back to the received master position,
+  inside the passivated flow (Fjakob's TDPA, research note A.2/A.3).
+
+Below |v| = VELOCITY_GUARD a controller does not act. What it could not pay (the guard, the
+damping cap, and the prediction error dq != v T) is reported, not hidden: `unpaid` adds, each
+period, the part of the output energy that the margin did not cover when it was booked:
+
+    U(k) = U(k-1) + out(k)                      if W_before(k) <= 0
+    U(k) = U(k-1) + max(out(k) - W_before(k), 0) otherwise,   W_before = W(k) + out(k)
+
+so that W(k) >= -U(k) at every sample (by induction: received energy and credits only grow),
+a property the tests check on random channels.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from telepass.tdpc import ALWAYS, WHEN_NEGATIVE, modulated_damping
+
+VELOCITY_GUARD = 1e-6  # m/s: below this a passivity controller does not act
+
+
+@njit(cache=True, inline="always")
+def split(E_in, E_out, dH):
+    """(E_in, E_out) after booking the period's eq. (7) energy dH."""
+    return (E_in + dH, E_out) if dH > 0.0 else (E_in, E_out - dH)
+
+
+@njit(cache=True)
+def observe(received, credit, E_out_before, out, dR, dissipation, unpaid):
+    """One period of a port's observer: (credit, margin, unpaid) after booking `out`.
+
+    `received`: the other port's E_in, in this port's units; `credit`: the friction credited so
+    far; `out`: this period's output energy (max(-dH, 0)); `dR`: this period's friction of the
+    device (eq. 12), credited `ALWAYS` or `WHEN_NEGATIVE` (only when the margin would be
+    negative without it, Section V-B).
+    """
+    if dissipation == ALWAYS or (dissipation == WHEN_NEGATIVE
+                                 and received + credit - E_out_before - out < 0.0):
+        credit += dR
+    before = received + credit - E_out_before
+    if before <= 0.0:
+        unpaid += out
+    elif out > before:
+        unpaid += out - before
+    return credit, before - out, unpaid
+
+
+@njit(cache=True)
+def master_damping(F, v, T, margin, harvest, alpha, d_max):
+    """Damping of the master's damper for the next period (the force is F - d v).
+
+    `harvest`: the balance E_in_m - s (E_out_s - C_s)_rx, harvested by eq. (16) when negative;
+    on top, what keeps the predicted output (F - d v) v T within max(margin, 0).
+    """
+    d = modulated_damping(harvest, alpha, d_max)
+    if abs(v) > VELOCITY_GUARD:
+        predicted = (F - d * v) * v * T
+        allowed = max(margin, 0.0)
+        if predicted > allowed:
+            d += (predicted - allowed) / (v * v * T)
+    return min(d, d_max)
+
+
+@njit(cache=True)
+def slave_correction(F, v, T, margin, sensitivity):
+    """(force, extra velocity correction) of the slave's admittance-type controller.
+
+    `F`: the command with the nominal reference; `sensitivity`: g_q T + g_v, the slave row's
+    gains on the master's position (times T) and velocity, so that a correction c of the
+    reference velocity changes the command by -sensitivity c. The corrected force makes the
+    predicted output F v T equal max(margin, 0) when it would exceed it.
+    """
+    if abs(v) <= VELOCITY_GUARD or sensitivity == 0.0:
+        return F, 0.0
+    allowed = max(margin, 0.0)
+    if F * v * T <= allowed:
+        return F, 0.0
+    target = allowed / (v * T)
+    return target, (F - target) / sensitivity
