@@ -1,21 +1,26 @@
 """A slow, plainly written simulation of one run, to check the compiled kernel against.
 
 It shares no simulation code with telepass: only the scenario, the number of RK4 steps per
-period (a configuration choice, `plant_substeps`) and the sensor-noise samples (input data,
-`force_noise`) come from the library. Everything is written the way the README and the paper
-state it, one sample at a time, in plain Python floats.
+period (a configuration choice, `plant_substeps`), the sensor-noise samples and the channel's
+arrival tables (input data, `force_noise`, `telepass.channel.tables`) come from the library.
+Everything is written the way the README and the paper state it, one sample at a time, in
+plain Python floats: the two sites exchange packets over the channel, the paper's single
+balance or the per-port observers and passivity controllers (README, "Passivity over a delayed
+channel").
 """
 
 from __future__ import annotations
 
 import math
 
+from telepass.channel import tables
 from telepass.scenario import Scenario
 from telepass.simulate import force_noise, plant_substeps
 from telepass.tdpc import PRESETS
 
 SIGNALS = ("q_m", "q_s", "v_m", "v_s", "F_h", "F_m", "F_s", "F_e", "F_pas", "F_pas_s", "H",
-           "W_m", "W_s", "W_h", "W_e")
+           "W_m", "W_s", "W_h", "W_e", "E_in_m", "E_out_m", "margin_m", "unpaid_m", "E_in_s",
+           "E_out_s", "margin_s", "unpaid_s")
 
 
 def _setpoint(sc: Scenario, t: float) -> tuple[float, float]:
@@ -75,19 +80,35 @@ def _option(sc: Scenario, preset: str, key: str):
     return PRESETS[preset][key] if value is None or preset == "none" else value
 
 
+def _fit(F, v, v_prev, F_before, mass, T, margin):
+    """The force nearest F, towards 0, whose output F (2 v - v_prev + T (F - F_before) / (2 M)) T
+    predicted for the next period is at most max(margin, 0)."""
+    allowed = max(margin, 0.0) / T
+    reach = T / (2.0 * mass)
+    b = 2.0 * v - v_prev - reach * F_before
+    if F * (b + reach * F) <= allowed:
+        return F
+    low = (-b - math.sqrt(b * b + 4.0 * reach * allowed)) / (2.0 * reach)
+    high = (-b + math.sqrt(b * b + 4.0 * reach * allowed)) / (2.0 * reach)
+    return min(max(F, low), high)
+
+
 def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
     """The run as {signal: values}, up to the first insane state (as the kernel stops)."""
     T = 1.0 / sc.sample_rate
     n_sub = plant_substeps(sc)
     noise = force_noise(sc)
+    channel = tables(sc)
     c = sc.controller
     mu, lam = c.position_scale, c.force_scale
     enabled = PRESETS[preset]["enabled"]
+    per_port = enabled and PRESETS[preset]["balance"] == "per-port"
     dynamics = _option(sc, preset, "device_dynamics")
     diss = {"m": _option(sc, preset, "master_dissipation"),
             "s": _option(sc, preset, "slave_dissipation")}
     scale = lam / mu if _option(sc, preset, "energy_scaling") else 1.0
     masses = {"m": sc.master.mass, "s": sc.slave.mass}
+    B = {"m": sc.master.damping, "s": sc.slave.damping}
     if sc.tdpc.max_damping is None:
         d_max = {p: M * sc.sample_rate for p, M in masses.items()}  # half of 2 M / T
     elif sc.tdpc.max_damping == "none":
@@ -105,54 +126,122 @@ def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
 
     state = [sc.master.initial_position, 0.0, sc.slave.initial_position, 0.0, 0.0, 0.0, 0.0, 0.0]
     out: dict[str, list[float]] = {name: [] for name in SIGNALS}
-    H = 0.0
+    H = {"m": 0.0, "s": 0.0}  # each site's copy of the single balance
     prev_q = {"m": encoder(state[0]), "s": encoder(state[2])}
     prev_v = {"m": 0.0, "s": 0.0}
     held = {"m": 0.0, "s": 0.0}
+    before = {"m": 0.0, "s": 0.0}  # the force held in the period before
+    sent: dict[str, list[dict]] = {"m": [], "s": []}  # every packet each site sent
+    holds = {"m": -1, "s": -1}  # index of the other's packet each site holds
+    rest = {p: {"q": prev_q[p], "v": 0.0, "F": 0.0, "dH": 0.0, "dK": 0.0, "dR": 0.0, "E_in": 0.0,
+                "E_need": 0.0} for p in ("m", "s")}
+    E_in, E_out = {"m": 0.0, "s": 0.0}, {"m": 0.0, "s": 0.0}
+    credit, unpaid = {"m": 0.0, "s": 0.0}, {"m": 0.0, "s": 0.0}
+    received, needed = {"m": 0.0, "s": 0.0}, {"m": 0.0, "s": 0.0}
+    rx_scale = {"m": scale, "s": 1.0 / scale}
+    drift, refused = 0.0, 0.0  # the slave's: reference offset (master units), refused energy
     for k in range(sc.n_samples + 1):
         q_m, v_m, q_s, v_s = state[:4]
         if not all(math.isfinite(x) and abs(x) <= 10.0 for x in (q_m, q_s, v_m, v_s)):
             break
         F_h, F_e = _forces(sc, k / sc.sample_rate, q_m, v_m, q_s, v_s)
         q = {"m": encoder(q_m), "s": encoder(q_s)}
-        Fe_meas = F_e + sc.sensors.force_bias + (noise[1, k] if noise.shape[1] else 0.0)
+        bias = sc.sensors.force_bias
+        F_meas = {"m": F_h + bias + (noise[0, k] if noise.shape[1] else 0.0),
+                  "s": F_e + bias + (noise[1, k] if noise.shape[1] else 0.0)}
         if sc.sensors.velocity == "measured":
             v = {"m": v_m, "s": v_s}
         else:
             v = {p: (q[p] - prev_q[p]) * sc.sample_rate if k > 0 else 0.0 for p in q}
-        if enabled and k > 0:
-            side, dR = {}, {}
-            for p in ("m", "s"):
-                dq = q[p] - prev_q[p]
-                side[p] = -held[p] * dq  # eq. (7)
-                if dynamics:  # eq. (11)
-                    side[p] += (0.5 * masses[p] * v[p] * v[p]
-                                - 0.5 * masses[p] * prev_v[p] * prev_v[p])
-                B = sc.master.damping if p == "m" else sc.slave.damping
-                dR[p] = B * dq * dq / T  # eq. (12)
-                if diss[p] == "always":
-                    side[p] += dR[p]
-            H_new = H + side["m"] + scale * side["s"]  # eq. (8), (10), (15)
-            if H_new < 0:
-                if diss["m"] == "when-negative":
-                    H_new += dR["m"]
-                if diss["s"] == "when-negative":
-                    H_new += scale * dR["s"]
-            H = H_new
+        own = {}
+        for p in ("m", "s"):  # sense: eq. (7), (11), (12) for the period that ended
+            dq = q[p] - prev_q[p]
+            dH = -held[p] * dq
+            if dH > 0:
+                E_in[p] += dH
+            E_need = E_out[p] + max(-dH, 0.0) - credit[p] + (refused if p == "s" else 0.0)
+            own[p] = {"q": q[p], "v": v[p], "F": F_meas[p], "dH": dH,
+                      "dK": 0.5 * masses[p] * (v[p] ** 2 - prev_v[p] ** 2),
+                      "dR": B[p] * dq * dq / T, "E_in": E_in[p], "E_need": E_need}
+            sent[p].append(own[p])
+        other = {}
+        for p, o, table in (("m", "s", 1), ("s", "m", 0)):  # the backward table feeds the master
+            index = k if channel is None else int(channel[table].received[k])
+            if index < 0:
+                other[p] = rest[o]
+            else:
+                got = dict(sent[o][index])
+                skipped = range(holds[p] + 1, index + 1)  # lost or overtaken: their energy counts
+                for key in ("dH", "dK", "dR"):
+                    got[key] = sum(sent[o][j][key] for j in skipped)
+                other[p] = got
+            holds[p] = index
+        margin = {}
+        for p in ("m", "s"):  # each port's observer
+            received[p] = max(received[p], other[p]["E_in"])
+            needed[p] = max(needed[p], other[p]["E_need"])
+            out_energy = max(-own[p]["dH"], 0.0)
+            rx = rx_scale[p] * received[p]
+            if diss[p] == "always" or (diss[p] == "when-negative"
+                                       and rx + credit[p] - E_out[p] - out_energy < 0):
+                credit[p] += own[p]["dR"]
+            available = rx + credit[p] - E_out[p]
+            unpaid[p] += out_energy if available <= 0 else max(out_energy - available, 0.0)
+            margin[p] = available - out_energy
+            E_out[p] += out_energy
+        if enabled and not per_port and k > 0:
+            for p in ("m", "s"):  # each site's copy of the single balance
+                m_, s_ = (own[p], other[p]) if p == "m" else (other[p], own[p])
+                side, dR = {}, {"m": m_["dR"], "s": s_["dR"]}
+                for port, pkt in (("m", m_), ("s", s_)):
+                    side[port] = pkt["dH"] + (pkt["dK"] if dynamics else 0.0)  # eq. (7), (11)
+                    if diss[port] == "always":
+                        side[port] += dR[port]
+                H_new = H[p] + side["m"] + scale * side["s"]  # eq. (8), (10), (15)
+                if H_new < 0:
+                    if diss["m"] == "when-negative":
+                        H_new += dR["m"]
+                    if diss["s"] == "when-negative":
+                        H_new += scale * dR["s"]
+                H[p] = H_new
         # eq. (2) multiplied out, term by term in the order of the measurements: a closed
         # loop with a high-gain damper amplifies even a different rounding of one product.
-        F_s = c.kp * mu * q["m"] - c.kp * q["s"] - c.kv * v["s"]
+        q_md, v_md = other["s"]["q"], other["s"]["v"]  # the slave's view of the master
+        correction = 0.0
+        if per_port:  # the slave's passivated reference of the master
+            correction = -sc.tdpc.drift_gain * drift
+            q_md = q_md - (drift + T * correction)
+        F_s = c.kp * mu * q_md - c.kp * q["s"] - c.kv * v["s"]
         if c.type == "position-force":
-            F_m = lam * Fe_meas
-        else:  # F_m = -lam F_s
-            F_m = -lam * (c.kp * mu) * q["m"] + lam * c.kp * q["s"] + lam * c.kv * v["s"]
-        F_pas = -damping(H, "m") * v["m"] if enabled else 0.0
-        both = enabled and sc.tdpc.damper_location == "both"
-        F_pas_s = -damping(H, "s") * v["s"] if both else 0.0
+            F_m = lam * other["m"]["F"]
+        else:  # F_m = -lam F_s, from the master's own q_m and the slave's packet
+            F_m = (-lam * (c.kp * mu) * q["m"] + lam * c.kp * other["m"]["q"]
+                   + lam * c.kv * other["m"]["v"])
+        if per_port:
+            harvest = own["m"]["E_in"] - scale * needed["m"]
+            F_after = F_m - damping(harvest, "m") * v["m"]
+            F_pas = _fit(F_after, v["m"], prev_v["m"], before["m"], masses["m"], T,
+                         margin["m"]) - F_m
+            target = _fit(F_s, v["s"], prev_v["s"], before["s"], masses["s"], T, margin["s"])
+            F_pas_s = target - F_s
+            reach, b = T / (2 * masses["s"]), 2 * v["s"] - prev_v["s"]
+            b -= T / (2 * masses["s"]) * before["s"]
+            refused += T * (F_s * (b + reach * F_s) - target * (b + reach * target))
+            correction += (F_s - target) / (c.kp * mu * T)  # the slave row on q_m, times T
+            drift += T * correction
+            H_row = harvest
+        else:
+            F_pas = -damping(H["m"], "m") * v["m"] if enabled else 0.0
+            both = enabled and sc.tdpc.damper_location == "both"
+            F_pas_s = -damping(H["s"], "s") * v["s"] if both else 0.0
+            H_row = H["m"]
         for name, value in zip(SIGNALS, (q_m, q_s, v_m, v_s, F_h, F_m, F_s, F_e, F_pas, F_pas_s,
-                                         H, *state[4:]), strict=True):
+                                         H_row, *state[4:], E_in["m"], E_out["m"], margin["m"],
+                                         unpaid["m"], E_in["s"], E_out["s"], margin["s"],
+                                         unpaid["s"]), strict=True):
             out[name].append(value)
         prev_q, prev_v = q, v
+        before = held
         held = {"m": max(-limit, min(limit, F_m + F_pas)),
                 "s": max(-limit, min(limit, F_s + F_pas_s))}
         if k < sc.n_samples:

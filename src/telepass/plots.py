@@ -22,7 +22,7 @@ if TYPE_CHECKING:
 
 # Same colour for a preset in every figure (plot_compare, the complementarity figures).
 PRESET_COLORS = {"none": "C7", "standard": "C0", "extended-full": "C2", "extended": "C3",
-                 "extended-conservative": "C4"}
+                 "extended-conservative": "C4", "delayed": "C1", "delayed-extended": "C5"}
 
 
 def _shade_segments(ax, result: Result, label: bool = False) -> None:

@@ -26,19 +26,20 @@ At both actuators the controller outputs a force (impedance causality), so both 
 controllers decide a force for the next period; they do it before that period's energy can be
 measured, on the prediction dq ~ v T (v the site's velocity estimate):
 
-- master (impedance type): a damper -d v_m on the master's command. Its damping is the harvest
-  damping, eq. (16) on the balance E_in_m - s (E_out_s - C_s)_rx (the master takes from the
-  operator the energy the slave has spent beyond what it was given, so that a position-force
-  chain, whose master receives nothing in free space, can pay for the slave's motion), plus
-  what makes the predicted output F v T no larger than max(W_m, 0); at most `max_damping`.
+- master (impedance type): it changes the master's force. First a harvest damper, eq. (16) on
+  the balance E_in_m - s (E_out_s - C_s + refused_s)_rx: the master takes from the operator the
+  energy the slave has spent, or refused to spend, beyond what it was given, so that a
+  position-force chain, whose master receives nothing in free space, can pay for the slave's
+  motion; its damping is at most `max_damping`. Then the force is cut so that the predicted
+  output F v T is no larger than max(W_m, 0) (`fit_output`: it only takes force away).
 - slave (admittance type): it modifies the velocity of its reference of the master, v_ref =
   v_m,rx - c, whose position q_ref = q_m,rx - delta integrates the change (delta += T c), so
   that the predicted output F_s v_s T is no larger than max(W_s, 0). With `drift_gain` K_d the
   nominal correction c = -K_d delta pulls the reference back to the received master position,
   inside the passivated flow (Fjakob's TDPA, research note A.2/A.3).
 
-Below |v| = VELOCITY_GUARD a controller does not act. What it could not pay (the guard, the
-damping cap, and the prediction error dq != v T) is reported, not hidden: `unpaid` adds, each
+Below |v| = VELOCITY_GUARD a controller does not act. What it could not pay (the guard and the
+prediction error dq != v T) is reported, not hidden: `unpaid` adds, each
 period, the part of the output energy that the margin did not cover when it was booked:
 
     U(k) = U(k-1) + out(k)                      if W_before(k) <= 0
@@ -49,6 +50,8 @@ a property the tests check on random channels.
 """
 
 from __future__ import annotations
+
+import math
 
 from numba import njit
 
@@ -83,35 +86,69 @@ def observe(received, credit, E_out_before, out, dR, dissipation, unpaid):
     return credit, before - out, unpaid
 
 
-@njit(cache=True)
-def master_damping(F, v, T, margin, harvest, alpha, d_max):
-    """Damping of the master's damper for the next period (the force is F - d v).
+@njit(cache=True, inline="always")
+def predicted_velocity(v, v_prev):
+    """2 v(k) - v(k-1): the next period's mean velocity if the forces stay as they were.
 
-    `harvest`: the balance E_in_m - s (E_out_s - C_s)_rx, harvested by eq. (16) when negative;
-    on top, what keeps the predicted output (F - d v) v T within max(margin, 0).
+    See `fit_output`, which adds what a change of the controller's force does.
     """
-    d = modulated_damping(harvest, alpha, d_max)
-    if abs(v) > VELOCITY_GUARD:
-        predicted = (F - d * v) * v * T
-        allowed = max(margin, 0.0)
-        if predicted > allowed:
-            d += (predicted - allowed) / (v * v * T)
-    return min(d, d_max)
+    return 2.0 * v - v_prev
 
 
 @njit(cache=True)
-def slave_correction(F, v, T, margin, sensitivity):
-    """(force, extra velocity correction) of the slave's admittance-type controller.
+def fit_output(F, v_next, T, margin, F_before, reach):
+    """The force nearest to F whose predicted output over the next period is at most
+    max(margin, 0), moving F towards 0 (the controller only takes force away).
+
+    The prediction. v(k) = (q(k) - q(k-1)) / T is the mean velocity over period k-1, held force
+    F_{k-1}; under constant other forces G on a mass M, the means of consecutive periods differ
+    by (a_{k-2} + a_{k-1}) T / 2 with a_j = (F_j + G) / M. Eliminating G, the mean over the next
+    period under a force F' is
+
+        v(k) + (v(k) - v(k-1)) + (F' - F_{k-2}) T / (2 M) = v_next + reach (F' - F_before),
+
+    `v_next` = 2 v(k) - v(k-1), `F_before` = F_{k-2}, `reach` = T / (2 M) (M from the site's
+    device model). The predicted output g(F') = F' (v_next + reach (F' - F_before)) T is convex
+    in F' with g(0) = 0, so the forces that fit form an interval around 0, and the answer is F
+    clipped to it. Without a mass (reach = 0) g is linear; below the velocity guard it then
+    does not act.
+    """
+    allowed = max(margin, 0.0) / T
+    b = v_next - reach * F_before
+    if F * (b + reach * F) <= allowed:
+        return F
+    if reach == 0.0:
+        return F if abs(v_next) <= VELOCITY_GUARD else allowed / v_next
+    root = math.sqrt(b * b + 4.0 * reach * allowed)
+    low, high = (-b - root) / (2.0 * reach), (-b + root) / (2.0 * reach)
+    return min(max(F, low), high)
+
+
+@njit(cache=True)
+def master_force(F, v, v_next, T, margin, harvest, alpha, d_max, F_before, reach):
+    """The master's passivity-controlled force for the next period, from its command F.
+
+    First the harvest damper on the velocity estimate v, eq. (16) on `harvest` =
+    E_in_m - s (E_out_s - C_s + refused_s)_rx, at most `d_max`; then `fit_output` keeps the
+    output predicted from `v_next` (`predicted_velocity`) within the margin.
+    """
+    return fit_output(F - modulated_damping(harvest, alpha, d_max) * v, v_next, T, margin,
+                      F_before, reach)
+
+
+@njit(cache=True)
+def slave_correction(F, v_next, T, margin, sensitivity, F_before, reach):
+    """(force, extra velocity correction, refused energy) of the slave's admittance-type
+    controller; the refused energy is the predicted output it did not allow (`fit_output`).
 
     `F`: the command with the nominal reference; `sensitivity`: g_q T + g_v, the slave row's
     gains on the master's position (times T) and velocity, so that a correction c of the
-    reference velocity changes the command by -sensitivity c. The corrected force makes the
-    predicted output F v T equal max(margin, 0) when it would exceed it.
+    reference velocity changes the command by -sensitivity c. The correction makes the command
+    `fit_output`'s force.
     """
-    if abs(v) <= VELOCITY_GUARD or sensitivity == 0.0:
-        return F, 0.0
-    allowed = max(margin, 0.0)
-    if F * v * T <= allowed:
-        return F, 0.0
-    target = allowed / (v * T)
-    return target, (F - target) / sensitivity
+    if sensitivity == 0.0:
+        return F, 0.0, 0.0
+    target = fit_output(F, v_next, T, margin, F_before, reach)
+    b = v_next - reach * F_before
+    refused = T * (F * (b + reach * F) - target * (b + reach * target))
+    return target, (F - target) / sensitivity, refused

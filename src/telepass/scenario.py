@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import unicodedata
-from typing import Annotated, Literal
+from typing import Annotated, Literal, get_args
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
@@ -47,9 +47,9 @@ NonNegative = Annotated[float, Field(ge=0)]
 Representable = Annotated[float, Field(gt=0), AfterValidator(_invertible),
                           AfterValidator(_squarable)]
 
-PRESET_NAMES = ("none", "standard", "extended-full", "extended", "extended-conservative")
 Preset = Literal["none", "standard", "extended-full", "extended", "extended-conservative",
                  "delayed", "delayed-extended"]
+PRESET_NAMES: tuple[str, ...] = get_args(Preset)  # `telepass.tdpc.PRESETS` defines each
 Dissipation = Literal["always", "when-negative", "never"]
 
 

@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from telepass.errors import ScenarioError
-from telepass.ports import master_damping, observe, slave_correction, split
+from telepass.ports import master_force, observe, predicted_velocity, slave_correction, split
 from telepass.tdpc import (
     actuator_energy,
     balance_update,
@@ -97,13 +97,14 @@ class SiteState(NamedTuple):
     needed: float = 0.0  # J, the largest E_need received from the other site
     delta: float = 0.0  # m (master units), per-port slave: received master position - reference
     refused: float = 0.0  # J, per-port slave: predicted output its controller refused so far
+    F_before: float = 0.0  # N, the force held over the period before the current one
 
 
 @njit(cache=True)
 def initial_state(q0_measured):
     """At rest before the run, reading `q0_measured`."""
     return SiteState(q0_measured, 0.0, 0.0, 0.0, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                     0.0)
+                     0.0, 0.0)
 
 
 @njit(cache=True)
@@ -184,18 +185,21 @@ def command(p, s, own, other):
     if p.per_port and p.is_master:
         harvest = own.E_in - p.rx_scale * needed
         H = harvest
-        F_pas = -master_damping(F, own.v, T, margin, harvest, p.alpha, p.max_damping) * own.v
+        F_pas = master_force(F, own.v, predicted_velocity(own.v, s.v_prev), T, margin, harvest,
+                             p.alpha, p.max_damping, s.F_before, 0.5 * T / p.mass) - F
     elif p.per_port:
-        F_pc, extra = slave_correction(F, own.v, T, margin, p.sensitivity)
+        F_pc, extra, not_allowed = slave_correction(F, predicted_velocity(own.v, s.v_prev), T,
+                                                    margin, p.sensitivity, s.F_before,
+                                                    0.5 * T / p.mass)
         F_pas = F_pc - F
-        refused += (F - F_pc) * own.v * T  # >= 0: the output it did not allow
+        refused += not_allowed
         correction += extra
         delta += T * correction
     elif p.damper:
         F_pas = -modulated_damping(H, p.alpha, p.max_damping) * own.v
     state = SiteState(own.q, own.v, saturate(F + F_pas, p.max_force), H, False, own.E_in,
                       s.E_out + max(-own.dH, 0.0), credit, margin, unpaid, received, needed,
-                      delta, refused)
+                      delta, refused, s.F_held)
     return state, F, F_pas
 
 

@@ -1,7 +1,7 @@
 """Properties of the compiled kernel over random chains (hypothesis; 200 examples each in CI).
 
-Random devices and controllers, walls up to 1e5 N/m, every preset, both damper locations and
-the sensor and actuator non-idealities.
+Random devices and controllers, walls up to 1e5 N/m, every preset, both damper locations, the
+sensor and actuator non-idealities, and random channels against the slow oracle.
 """
 
 import math
@@ -13,6 +13,9 @@ from tests.oracle import simulate_slowly
 
 import telepass
 from telepass.scenario import PRESET_NAMES
+from telepass.tdpc import PRESETS
+
+SINGLE_BALANCE = [name for name in PRESET_NAMES if PRESETS[name]["balance"] == "single"]
 
 log_uniform = lambda lo, hi: st.floats(math.log(lo), math.log(hi)).map(math.exp)  # noqa: E731
 
@@ -55,7 +58,11 @@ def _scenario(chain, extra=None):
 
 @given(chain=chains, hw=hardware, preset=st.sampled_from(PRESET_NAMES))
 def test_kernel_agrees_with_the_slow_oracle(chain, hw, preset):
-    sc = _scenario(chain, hw)
+    _agree(_scenario(chain, hw), preset)
+
+
+def _agree(sc, preset):
+    """Every signal of the compiled run equals the slow oracle's to 1e-9 of its scale."""
     fast = telepass.simulate(sc, preset)
     slow = simulate_slowly(sc, preset)
     assert len(slow["q_m"]) == len(fast.t)
@@ -71,7 +78,7 @@ def _measured(result, q):
     return res * np.round(q / res) if res > 0 else q
 
 
-@given(chain=chains, hw=hardware, preset=st.sampled_from(PRESET_NAMES))
+@given(chain=chains, hw=hardware, preset=st.sampled_from(SINGLE_BALANCE))
 def test_each_damper_force_opposes_the_velocity_it_was_computed_from(chain, hw, preset):
     r = telepass.simulate(_scenario(chain, hw), preset)
     for F, q, v in ((r.F_pas, r.q_m, r.v_m), (r.F_pas_s, r.q_s, r.v_s)):
@@ -80,6 +87,16 @@ def test_each_damper_force_opposes_the_velocity_it_was_computed_from(chain, hw, 
         else:
             v_est = np.concatenate([[0.0], np.diff(_measured(r, q)) * r.scenario.sample_rate])
         assert np.all(F * v_est <= 0.0)
+
+
+@given(chain=chains, hw=hardware, preset=st.sampled_from(["delayed", "delayed-extended"]))
+def test_the_slave_passivity_controller_only_takes_force_away(chain, hw, preset):
+    # the per-port slave controller moves its command towards 0 (telepass.ports.fit_output),
+    # never past it: the force it holds has the command's sign and at most its size
+    r = telepass.simulate(_scenario(chain, hw), preset)
+    held = r.F_s + r.F_pas_s
+    assert np.all(held * r.F_s >= 0.0)
+    assert np.all(np.abs(held) <= np.abs(r.F_s) * (1 + 1e-12))
 
 
 @given(chain=chains, max_force=st.sampled_from([None, 5.0, 40.0]))
@@ -116,3 +133,18 @@ def test_no_run_diverges_with_a_damper_at_each_port(chain, stiffness, preset):
                                           "tdpc.damper_location": "both"})
     r = telepass.simulate(sc, preset)
     assert not r.diverged, r.metrics["diverged_at"]
+
+
+channels = st.fixed_dictionaries({
+    "channel.delay": st.sampled_from([0.0, 0.001, 0.003, 0.02]),
+    "channel.jitter": st.sampled_from([0.0, 0.002]),
+    "channel.loss": st.sampled_from([0.0, 0.2]),
+    "channel.loss_model": st.sampled_from(["bernoulli", "gilbert-elliott"]),
+    "channel.order": st.sampled_from(["fifo", "newest"]),
+    "tdpc.drift_gain": st.sampled_from([0.0, 5.0]),
+})
+
+
+@given(chain=chains, hw=hardware, net=channels, preset=st.sampled_from(PRESET_NAMES))
+def test_kernel_agrees_with_the_slow_oracle_over_a_channel(chain, hw, net, preset):
+    _agree(_scenario(chain, {**hw, **net}), preset)

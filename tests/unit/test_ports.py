@@ -3,7 +3,15 @@
 import pytest
 
 import telepass
-from telepass.ports import VELOCITY_GUARD, master_damping, observe, slave_correction, split
+from telepass.ports import (
+    VELOCITY_GUARD,
+    fit_output,
+    master_force,
+    observe,
+    predicted_velocity,
+    slave_correction,
+    split,
+)
 from telepass.tdpc import ALWAYS, NEVER, WHEN_NEGATIVE, resolve
 
 
@@ -38,27 +46,53 @@ def test_friction_is_credited_always_or_only_when_the_margin_would_go_negative()
     assert credit == 0.05 and margin == pytest.approx(0.03, abs=1e-15)  # -0.02 + 0.05
 
 
-def test_the_master_damper_keeps_the_predicted_output_within_the_margin():
-    # F = 2 N at v = 0.1 m/s over T = 1 ms would put out 2e-4 J; with a margin of 5e-5 J the
-    # damper takes 1.5e-4 J = d v^2 T: d = 1.5e-4 / (0.01 * 1e-3) = 15 Ns/m
-    assert master_damping(2.0, 0.1, 1e-3, 5e-5, 0.0, 1000.0, 1e9) == pytest.approx(15.0)
-    # a negative margin counts as none: all 2e-4 J, d = 20 Ns/m, so F - d v = 0
-    assert master_damping(2.0, 0.1, 1e-3, -1.0, 0.0, 1000.0, 1e9) == pytest.approx(20.0)
-    assert master_damping(2.0, 0.1, 1e-3, -1.0, 0.0, 1000.0, 8.0) == 8.0  # the cap
-    # a force against the motion puts nothing out: only the harvest, eq. (16): 1000 * 2e-3
-    assert master_damping(-2.0, 0.1, 1e-3, 0.0, -2e-3, 1000.0, 1e9) == pytest.approx(2.0)
-    # below the guard the controller does not act
-    assert master_damping(2.0, 0.5 * VELOCITY_GUARD, 1e-3, 0.0, 0.0, 1000.0, 1e9) == 0.0
+def test_the_predicted_velocity_extrapolates_two_backward_differences():
+    assert predicted_velocity(0.3, 0.1) == pytest.approx(0.5)  # 0.3 + (0.3 - 0.1)
+
+
+def test_a_force_is_cut_to_what_the_margin_allows_without_a_mass():
+    # reach 0: the output predicted for F' is F' v T. F = 2 N at 0.1 m/s, T = 1 ms: 2e-4 J;
+    # a margin of 5e-5 J allows 5e-5 / (0.1 * 1e-3) = 0.5 N
+    assert fit_output(2.0, 0.1, 1e-3, 5e-5, 2.0, 0.0) == pytest.approx(0.5)
+    assert fit_output(2.0, 0.1, 1e-3, -1.0, 2.0, 0.0) == 0.0  # a deficit allows nothing
+    assert fit_output(-2.0, 0.1, 1e-3, 0.0, 2.0, 0.0) == -2.0  # against the motion: kept
+    assert fit_output(2.0, 0.5 * VELOCITY_GUARD, 1e-3, 0.0, 2.0, 0.0) == 2.0  # the guard
+
+
+def test_the_prediction_counts_what_the_force_change_does_to_the_mass():
+    # reach = T / (2 M) = 1e-3 (M = 0.5 kg, T = 1 ms). From rest under no force (v_next = 0,
+    # F_before = 0) a 2 N push would move the mass its way: g = 2 (0 + 1e-3 * 2) > 0, and with
+    # no margin the interval of forces that fit is [-b / reach, 0] = [0, 0]: cut to 0
+    assert fit_output(2.0, 0.0, 1e-3, 0.0, 0.0, 1e-3) == 0.0
+    # a force that drops from 3 N to 2 N decelerates the motion it caused: nothing goes out
+    assert fit_output(2.0, 0.0, 1e-3, 0.0, 3.0, 1e-3) == 2.0
+    # F = 10 N, v_next = 0.1 m/s, F_before = 10 N, margin 2e-4 J (0.2 W over 1 ms):
+    # b = 0.1 - 1e-3 * 10 = 0.09; 1e-3 F^2 + 0.09 F = 0.2 at F = (-0.09 + sqrt(0.0089)) / 0.002
+    F = fit_output(10.0, 0.1, 1e-3, 2e-4, 10.0, 1e-3)
+    assert F == pytest.approx((-0.09 + 0.0089**0.5) / 0.002)  # 2.1699 N
+    assert F * (0.09 + 1e-3 * F) * 1e-3 == pytest.approx(2e-4)  # exactly the margin
+
+
+def test_the_master_harvests_by_eq16_then_fits_its_output():
+    # harvest balance -2e-3 J, alpha 1000: d = 2 Ns/m, so F = 2 - 2 * 0.1 = 1.8 N before the fit
+    assert master_force(2.0, 0.1, 0.1, 1e-3, 1.0, -2e-3, 1000.0, 1e9, 2.0, 0.0) == (
+        pytest.approx(1.8))
+    assert master_force(2.0, 0.1, 0.1, 1e-3, 1.0, -2e-3, 1000.0, 0.5, 2.0, 0.0) == (
+        pytest.approx(1.95))  # the harvest damping is capped at d_max = 0.5 Ns/m
+    assert master_force(2.0, 0.1, 0.1, 1e-3, -1.0, -2e-3, 1000.0, 1e9, 2.0, 0.0) == 0.0
+    # pushing against the motion, it only harvests: -2 - 0.2 N
+    assert master_force(-2.0, 0.1, 0.1, 1e-3, 0.0, -2e-3, 1000.0, 1e9, 2.0, 0.0) == (
+        pytest.approx(-2.2))
 
 
 def test_the_slave_controller_changes_its_reference_so_the_output_fits_the_margin():
-    # F = 3 N at v = 0.2 m/s, T = 1 ms: 6e-4 J predicted, margin 2e-4 J: the force becomes
-    # 2e-4 / (0.2 * 1e-3) = 1 N, by a reference velocity change of (3 - 1) / 4 = 0.5 m/s
-    F, c = slave_correction(3.0, 0.2, 1e-3, 2e-4, 4.0)
-    assert F == pytest.approx(1.0) and c == pytest.approx(0.5)
-    assert slave_correction(3.0, 0.2, 1e-3, 1e-3, 4.0) == (3.0, 0.0)  # it fits: unchanged
-    assert slave_correction(3.0, -0.2, 1e-3, 0.0, 4.0) == (3.0, 0.0)  # against the motion
-    assert slave_correction(3.0, 0.2, 1e-3, 0.0, 0.0) == (3.0, 0.0)  # no reference to change
+    # F = 3 N at 0.2 m/s, T = 1 ms: 6e-4 J predicted, margin 2e-4 J: the force becomes
+    # 2e-4 / (0.2 * 1e-3) = 1 N, by a reference velocity change of (3 - 1) / 4 = 0.5 m/s, and
+    # it refused (3 - 1) * 0.2 * 1e-3 = 4e-4 J
+    F, c, refused = slave_correction(3.0, 0.2, 1e-3, 2e-4, 4.0, 3.0, 0.0)
+    assert (F, c, refused) == (pytest.approx(1.0), pytest.approx(0.5), pytest.approx(4e-4))
+    assert slave_correction(3.0, 0.2, 1e-3, 1e-3, 4.0, 3.0, 0.0) == (3.0, 0.0, 0.0)  # it fits
+    assert slave_correction(3.0, 0.2, 1e-3, 0.0, 0.0, 3.0, 0.0) == (3.0, 0.0, 0.0)  # no ref.
 
 
 def test_the_per_port_presets_refuse_a_kinetic_credit_and_name_their_drift_gain():

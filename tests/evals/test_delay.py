@@ -1,0 +1,92 @@
+"""A delayed channel on the paper's devices: where the chain without TDPC becomes unstable, what
+the per-port presets cost there, the paper's single balance as a negative control, and the
+1 s built-in scenario (README, "Delayed channel"; figures there come from these runs).
+"""
+
+import pytest
+
+import telepass
+
+DELAYS = (0.0, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5)  # s, one way, both directions
+UNSTABLE = {"bouncing", "diverged"}
+
+
+def _run(preset, delay, controller="position-force", scenario="paper", **more):
+    sc = telepass.load_scenario(scenario, {"channel.delay": delay, "controller.type": controller,
+                                           **more})
+    return telepass.simulate(sc, preset)
+
+
+def _verdicts(r):
+    return [s["verdict"] for s in r.metrics["segments"]]
+
+
+def test_without_tdpc_delay_destabilises_the_fd_designed_chain():
+    # P-F: the 450 N/m wall is inside the FD-guaranteed set (eq. 5, 6) without delay; 25 ms
+    # one way makes it bounce. P-P: it diverges from 25 ms on.
+    assert _verdicts(_run("none", 0.0))[0] == "stable"
+    assert _verdicts(_run("none", 0.01))[0] == "stable"
+    for delay in (0.025, 0.05, 0.1):
+        assert _verdicts(_run("none", delay))[0] == "bouncing", delay
+    assert _verdicts(_run("none", 0.01, "position-position")) == ["no-contact", "no-contact"]
+    for delay in (0.025, 0.05, 0.1, 0.25, 0.5):
+        r = _run("none", delay, "position-position")
+        assert r.diverged and _verdicts(r) == ["diverged", "diverged"], delay
+
+
+@pytest.mark.parametrize("controller", ["position-force", "position-position"])
+@pytest.mark.parametrize("preset", ["delayed", "delayed-extended"])
+def test_the_per_port_presets_keep_the_chain_passive_at_every_delay(controller, preset):
+    for delay in DELAYS:
+        r = _run(preset, delay, controller)
+        m = r.metrics
+        assert not r.diverged, delay
+        unpaid = m["unpaid_energy"]["master"] + m["unpaid_energy"]["slave"]
+        # what the controllers could not pay stays below 1 mJ over the 15 s run (P-F at most
+        # 2.4e-5 J, P-P 3.5e-4 J on this commit), against joules without TDPC
+        assert unpaid < 1e-3, (delay, unpaid)
+        assert m["passivity_margin_min"] > -1e-3, delay
+        if preset == "delayed":
+            assert not UNSTABLE & set(_verdicts(r)), (delay, _verdicts(r))
+
+
+def test_negative_control_the_papers_single_balance_is_not_enough_under_delay():
+    # With a delay each site keeps the paper's balance from what it knows (its own increments
+    # and the other's received ones): H(n) = sum dH_own(k <= n) + sum dH_other(k <= n - D).
+    # P-F, 50 ms: the slave port of `standard` puts out 0.26 J more than the master port gave
+    # it (it generates energy); `delayed` never more than a few uJ.
+    standard, delayed = _run("standard", 0.05), _run("delayed", 0.05)
+    assert standard.metrics["passivity_margin_min"] < -0.1
+    assert delayed.metrics["passivity_margin_min"] > -1e-4
+    # P-P with a firmer grip (200 N/m) on 2000 N/m walls, 50 ms: the extended balance bounces
+    # in both segments where `delayed` is stable
+    grip = {"human.stiffness": 200.0, "environment.segments.0.stiffness": 2000.0}
+    extended = _run("extended", 0.05, "position-position", **grip)
+    per_port = _run("delayed", 0.05, "position-position", **grip)
+    assert _verdicts(extended) == ["bouncing", "bouncing"]
+    assert _verdicts(per_port) == ["stable", "stable"]
+
+
+def test_drift_compensation_pulls_the_slave_back_to_the_delayed_master():
+    # free space (the paper's free-space scenario with its harvest damper on), 50 ms: with
+    # drift_gain 5 1/s the RMS of mu q_m(t - delay) - q_s falls from 0.103 m to 0.022 m
+    def drift(gain):
+        r = _run("delayed", 0.05, scenario="free-space", **{"tdpc.alpha": 1000.0,
+                                                             "tdpc.drift_gain": gain})
+        return r.metrics["position_drift_rms"], abs(r.metrics["position_drift_final"])
+
+    (rms_off, final_off), (rms_on, final_on) = drift(0.0), drift(5.0)
+    assert rms_on < 0.5 * rms_off
+    assert final_on < 0.1 * final_off
+
+
+def test_the_one_second_delay_scenario_is_stable_under_delayed_and_not_without():
+    sc = telepass.load_scenario("delayed-1s")
+    assert sc.channel.direction("forward").delay == sc.channel.direction("backward").delay == 1.0
+    r = telepass.simulate(sc)  # its preset: delayed
+    m = r.metrics
+    assert r.tdpc.preset == "delayed" and not r.diverged
+    assert _verdicts(r) == ["stable"]
+    assert m["segments"][0]["contact_episodes"] >= 1  # it does touch the 1500 N/m wall
+    assert m["unpaid_energy"]["master"] + m["unpaid_energy"]["slave"] < 1e-3
+    assert telepass.simulate(sc, "none").diverged

@@ -1,0 +1,72 @@
+"""The per-port presets over random channels (hypothesis; 200 examples each in CI).
+
+Delay 0-500 ms one way, jitter of every distribution, Bernoulli and Gilbert-Elliott losses with
+bursts, both orders, P-F and P-P, on the paper's devices and walls (telepass.ports states the
+bookkeeping these properties follow from).
+"""
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+import telepass
+
+PAPER = telepass.load_scenario("paper", ["duration=9", "environment.segments.1.start=4.5"])
+
+
+@st.composite
+def channels(draw):
+    loss_model = draw(st.sampled_from(["bernoulli", "gilbert-elliott"]))
+    return {
+        "channel.delay": draw(st.floats(0.0, 0.5)),
+        "channel.jitter": draw(st.sampled_from([0.0, 0.0005, 0.005, 0.05])),
+        "channel.jitter_distribution": draw(st.sampled_from(["uniform", "normal", "pareto"])),
+        "channel.loss": draw(st.sampled_from([0.0, 0.01, 0.1, 0.3])),
+        "channel.loss_model": loss_model,
+        "channel.burst": draw(st.floats(1.0, 10.0)),
+        "channel.order": draw(st.sampled_from(["fifo", "newest"])),
+        "controller.type": draw(st.sampled_from(["position-force", "position-position"])),
+        "seed": draw(st.integers(0, 2**31)),
+    }
+
+
+def _run(overrides, preset):
+    return telepass.simulate(telepass.load_scenario(PAPER, overrides), preset)
+
+
+@given(overrides=channels(), preset=st.sampled_from(["delayed", "delayed-extended"]))
+def test_each_margin_stays_above_minus_what_was_left_unpaid_and_nothing_diverges(overrides,
+                                                                                  preset):
+    r = _run(overrides, preset)
+    assert not r.diverged
+    assert (r.margin_m >= -r.unpaid_m - 1e-9).all()
+    assert (r.margin_s >= -r.unpaid_s - 1e-9).all()
+    for port in ("m", "s"):  # monotone, and unpaid energy is output energy
+        E_in, E_out, unpaid = (getattr(r, f"{name}_{port}") for name in ("E_in", "E_out",
+                                                                          "unpaid"))
+        assert (np.diff(E_in) >= 0).all() and (np.diff(E_out) >= 0).all()
+        assert (np.diff(unpaid) >= 0).all() and (unpaid <= E_out + 1e-12).all()
+
+
+@given(overrides=channels())
+def test_the_channel_never_delivers_more_energy_than_was_put_into_it(overrides):
+    # `delayed`: no credits, no scaling, so margin = E_in received - E_out: what a site holds of
+    # the other's input energy is never more than the other has put in by then
+    r = _run(overrides, "delayed")
+    held_by_master = r.margin_m + r.E_out_m
+    held_by_slave = r.margin_s + r.E_out_s
+    assert (held_by_master <= r.E_in_s + 1e-12 * (1 + r.E_in_s)).all()
+    assert (held_by_slave <= r.E_in_m + 1e-12 * (1 + r.E_in_m)).all()
+    # so the two ports together put out no more than was put in, less what was left unpaid
+    assert (r.E_out_m + r.E_out_s <= r.E_in_m + r.E_in_s + r.unpaid_m + r.unpaid_s + 1e-9).all()
+
+
+@given(overrides=channels(), preset=st.sampled_from(["none", "standard", "delayed"]))
+def test_the_observed_energy_is_the_actuator_work_the_plant_integrated(overrides, preset):
+    # eq. (7) books the held force times the measured displacement; with exact encoders that is
+    # the work the plant integrated for the actuator (W_m, W_s), to rounding
+    r = _run(overrides, preset)
+    for port, work in (("m", r.W_m), ("s", r.W_s)):
+        booked = getattr(r, f"E_out_{port}") - getattr(r, f"E_in_{port}")
+        scale = 1.0 + getattr(r, f"E_out_{port}") + getattr(r, f"E_in_{port}")
+        np.testing.assert_allclose(booked, work, rtol=0, atol=1e-9 * scale.max())
