@@ -206,7 +206,7 @@ def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
                 H[p] = H_new
         # eq. (2) multiplied out, term by term in the order of the measurements: a closed
         # loop with a high-gain damper amplifies even a different rounding of one product.
-        q_md, v_md = other["s"]["q"], other["s"]["v"]  # the slave's view of the master
+        q_md = other["s"]["q"]  # the slave's view of the master (its row has no v_m term)
         correction = 0.0
         if per_port:  # the slave's passivated reference of the master
             correction = -sc.tdpc.drift_gain * drift

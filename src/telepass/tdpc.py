@@ -21,9 +21,10 @@ from telepass.scenario import Scenario, Tdpc
 NEVER, ALWAYS, WHEN_NEGATIVE = 0, 1, 2
 _DISSIPATION_CODES = {"never": NEVER, "always": ALWAYS, "when-negative": WHEN_NEGATIVE}
 
-# Each preset fixes the fine-grained options (their names: `telepass.scenario.Preset`). `balance`: "single", the paper's one balance of
-# both actuators (eq. 8-15, `balance_update`); "per-port", the two-port approach for a delayed
-# channel (an observer and a passivity controller at each site, `telepass.ports`).
+# Each preset fixes the fine-grained options (their names: `telepass.scenario.Preset`).
+# `balance`: "single", the paper's one balance of both actuators (eq. 8-15, `balance_update`);
+# "per-port", the two-port approach for a delayed channel (an observer and a passivity
+# controller at each site, `telepass.ports`).
 PRESETS: dict[str, dict[str, object]] = {
     "none": {"enabled": False, "balance": "single", "device_dynamics": False,
              "master_dissipation": "never", "slave_dissipation": "never",
