@@ -17,7 +17,7 @@ from telepass.analysis.bounds import bep_bound
 from telepass.analysis.criteria import Verdict, bep, llewellyn, raisbeck
 from telepass.analysis.domain import check_analysable
 from telepass.analysis.sampled_passivity import sampled_passivity
-from telepass.analysis.twoport import MODELS, Chain
+from telepass.analysis.twoport import MODELS, Chain, channel_delays, channel_report
 from telepass.errors import ScenarioError
 from telepass.scenario import Scenario
 
@@ -31,7 +31,7 @@ def chain_with_mu_lambda(scenario: Scenario, mu_lambda: float,
     c = scenario.controller
     controller = c.model_copy(update={"force_scale": mu_lambda / c.position_scale})
     return Chain.of(scenario.master, scenario.slave, controller, model, scenario.sample_rate,
-                    scenario.sensors.velocity)
+                    scenario.sensors.velocity, channel_delays(scenario))
 
 
 def _signed(verdict: Verdict) -> float:
@@ -41,11 +41,12 @@ def _signed(verdict: Verdict) -> float:
 
 def search_margin(check: Callable[[bool], Verdict]) -> float:
     """Signed margin of `check(refine)` for a root search: a failing grid point is already a
-    proof of failure, so the refinement runs only where the grid passes."""
+    proof of failure, so the refinement runs only where the grid passes. Finite: a margin of
+    -inf (BEP with a wall on a pole of Z_in) is -1e300, which brentq can interpolate with."""
     coarse = check(False)
     if coarse.margin < 0.0:
-        return coarse.margin
-    return _signed(check(True))
+        return max(coarse.margin, -1e300)
+    return max(_signed(check(True)), -1e300)
 
 
 def largest_passing(margin: Callable[[float], float], start: float, log: bool = False,
@@ -86,17 +87,23 @@ def absolute_stability_limit(scenario: Scenario, model: str = "continuous") -> f
             lambda r: llewellyn(chain_with_mu_lambda(scenario, x, model), refine=r)), 0.1)
 
 
-def bep_limit(scenario: Scenario, ke_max: float, model: str = "continuous") -> float | None:
-    """Largest mu*lam for BEP with springs 0 <= K_e <= ke_max (numeric; eq. 6 for P-F)."""
+def bep_limit(scenario: Scenario, ke_max: float, model: str = "continuous",
+              be_max: float = 0.0) -> float | None:
+    """Largest mu*lam for BEP with springs 0 <= K_e <= ke_max and dampers 0 <= B_e <= be_max
+    (numeric; eq. 6 for P-F without dampers)."""
     return largest_passing(
         lambda x: search_margin(
-            lambda r: bep(chain_with_mu_lambda(scenario, x, model), ke_max, refine=r)), 0.1)
+            lambda r: bep(chain_with_mu_lambda(scenario, x, model), ke_max, (0.0, be_max),
+                          refine=r)), 0.1)
 
 
-def bep_guaranteed_ke_max(scenario: Scenario, model: str = "continuous") -> float | None:
-    """Largest K_e_max for which the scenario's mu*lam is BEP-guaranteed; None: every one."""
+def bep_guaranteed_ke_max(scenario: Scenario, model: str = "continuous",
+                          be_max: float = 0.0) -> float | None:
+    """Largest K_e_max for which the scenario's mu*lam is BEP-guaranteed (dampers up to
+    be_max); None: every one."""
     chain = Chain.from_scenario(scenario, model)
-    return largest_passing(lambda k: search_margin(lambda r: bep(chain, k, refine=r)), 100.0,
+    return largest_passing(lambda k: search_margin(lambda r: bep(chain, k, (0.0, be_max),
+                                                                 refine=r)), 100.0,
                            log=True, limit=HUGE_STIFFNESS)
 
 
@@ -107,10 +114,12 @@ def check_model(model: str) -> None:
 
 
 def design_report(scenario: Scenario, ke_max: float | None = None,
-                  model: str = "continuous", human_mass: float = 0.0) -> dict[str, Any]:
+                  model: str = "continuous", human_mass: float = 0.0,
+                  be_max: float = 0.0) -> dict[str, Any]:
     """The `telepass design --json` answer (see the README), for the `continuous` (the
     paper's) or the `sampled` (the kernel's) two-port model; `human_mass` (kg) adds to the
-    scenario's human (a spring-damper) for the Bounded Operator."""
+    scenario's human (a spring-damper) for the Bounded Operator; BEP's walls are the springs
+    up to ke_max with every damper 0 <= B_e <= be_max (Ns/m; the API only, default 0)."""
     from telepass.analysis.bounded_impedance import bounded_impedance_report
     from telepass.analysis.operator import operator_report
     from telepass.analysis.transparency import transparency_report
@@ -122,21 +131,25 @@ def design_report(scenario: Scenario, ke_max: float | None = None,
                                 "no wall to design for (every segment is 0 N/m); give --ke-max")
     if not (ke_max > 0 and math.isfinite(ke_max)):
         raise ScenarioError("--ke-max", None, f"must be a finite stiffness > 0 (got {ke_max})")
+    if not (be_max >= 0 and math.isfinite(be_max)):
+        raise ScenarioError("be_max", None, f"must be a finite damping >= 0 (got {be_max})")
     check_model(model)
-    check_analysable(scenario)
+    check_analysable(scenario, model)
     c = scenario.controller
     mu_lambda = c.position_scale * c.force_scale
     chain = Chain.from_scenario(scenario, model)
     as_max = absolute_stability_limit(scenario, model)
-    bep_max = bep_limit(scenario, ke_max, model)
+    bep_max = bep_limit(scenario, ke_max, model, be_max)
     return {
         "model": model,
+        "channel": channel_report(scenario, chain),
         "mu_lambda": mu_lambda,
         "two_port_passive": raisbeck(chain).holds,
         "absolute_stability": {"mu_lambda_max": as_max, "stable": llewellyn(chain).holds},
-        "bounded_environment": {"ke_max": ke_max, "mu_lambda_max": bep_max,
-                                "passive": bep(chain, ke_max).holds,
-                                "guaranteed_ke_max": bep_guaranteed_ke_max(scenario, model)},
+        "bounded_environment": {"ke_max": ke_max, "be_max": be_max, "mu_lambda_max": bep_max,
+                                "passive": bep(chain, ke_max, (0.0, be_max)).holds,
+                                "guaranteed_ke_max": bep_guaranteed_ke_max(scenario, model,
+                                                                           be_max)},
         "sampled_passivity": sampled_passivity(chain, scenario.sample_rate),
         "bounded_operator": operator_report(chain, scenario.human.damping,
                                             scenario.human.stiffness, human_mass),
@@ -146,8 +159,10 @@ def design_report(scenario: Scenario, ke_max: float | None = None,
 
 
 def has_closed_form(scenario: Scenario) -> bool:
-    """Whether eq. (6) gives the scenario's BEP bound in closed form (P-F with Kp > 0)."""
-    return scenario.controller.type == "position-force" and scenario.controller.kp > 0
+    """Whether eq. (6) gives the scenario's BEP bound in closed form (P-F with Kp > 0, and no
+    constant channel delay: eq. 6 is the undelayed chain's)."""
+    return (scenario.controller.type == "position-force" and scenario.controller.kp > 0
+            and channel_delays(scenario) == (0.0, 0.0))
 
 
 def bep_limit_curve(scenario: Scenario, ks: np.ndarray) -> np.ndarray:

@@ -8,7 +8,9 @@ mu*lam search) overflows the reflected force. And a slave loop damped less than 
 resonates in a band narrower than double precision resolves in frequency (an undamped one
 puts poles on the imaginary axis that no sampled Re Z_in sees). Such a scenario is a
 `ScenarioError` naming the field to blame (the one farthest from 1), not a wrong answer or a
-traceback.
+traceback. So is, for the sampled model, a channel delay whose packet registers would make
+the exact discrete closed loop larger than MAX_REGISTER_STATES (an eigenvalue problem of that
+size per pole check).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from telepass.scenario import Scenario
 RATE_RANGE = (1e-60, 1e60)  # rad/s
 MAX_MU_LAMBDA = 1e12
 MIN_DAMPING_RATIO = 1e-9  # of the slave's position loop, (B_s + Kv) / (2 sqrt(Kp M_s))
+MAX_REGISTER_STATES = 400  # sampled model: P-F 400 samples of round trip (0.4 s at 1 kHz)
 
 
 def rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
@@ -47,9 +50,11 @@ def rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
     return out
 
 
-def check_analysable(scenario: Scenario) -> None:
+def check_analysable(scenario: Scenario, model: str = "continuous") -> None:
     """Refuse (ScenarioError) a chain the frequency-domain analysis cannot compute with."""
     source = f"scenario '{scenario.name}'"
+    if model == "sampled":
+        _check_registers(scenario, source)
     c = scenario.controller
     mu_lambda = c.position_scale * c.force_scale
     if not mu_lambda <= MAX_MU_LAMBDA:
@@ -88,3 +93,20 @@ def _check_damping(scenario: Scenario, source: str) -> None:
     raise ScenarioError(source, key, f"the slave's position loop has a damping ratio of "
                         f"{zeta:.3g}, below {MIN_DAMPING_RATIO:g}: its resonance is narrower "
                         "than the frequency-domain analysis resolves")
+
+
+def _check_registers(scenario: Scenario, source: str) -> None:
+    from telepass.analysis.sampled_poles import register_states
+    from telepass.analysis.twoport import Chain
+
+    chain = Chain.from_scenario(scenario, "sampled")
+    n = register_states(chain)
+    if n <= MAX_REGISTER_STATES:
+        return
+    D_f, D_b = chain.delay_samples
+    name = "forward" if D_f >= D_b else "backward"
+    key = "channel.delay" if getattr(scenario.channel, name).delay is None else \
+        f"channel.{name}.delay"
+    raise ScenarioError(source, key, f"delays of {D_f} (forward) and {D_b} (backward) samples "
+                        f"put {n} packet registers in the sampled model's exact poles, beyond "
+                        f"the {MAX_REGISTER_STATES} it computes with (use --model continuous)")

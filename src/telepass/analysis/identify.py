@@ -20,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from telepass.analysis.twoport import MODELS, Chain, hybrid
+from telepass.analysis.sampled_poles import closed_loop_poles
+from telepass.analysis.twoport import MODELS, Chain, channel_report, hybrid
 from telepass.loading import load_scenario
 from telepass.scenario import Scenario
 from telepass.simulate import simulate
@@ -28,7 +29,9 @@ from telepass.simulate import simulate
 GRIP_STIFFNESS, GRIP_DAMPING = 1000.0, 20.0  # N/m, Ns/m: the driving grip
 AMPLITUDE = 1e-3  # m, set-point sinusoid
 PRELOAD = -0.02  # m, set-point offset pressing the slave into the wall at 0
-SETTLE = 1.5  # s before the analysis window
+SETTLE = 1.5  # s before the analysis window, at least
+SETTLE_DECAYS = 17.0  # and at least this many time constants of the slowest pole (e^-17)
+MAX_SETTLE = 30.0  # s
 MIN_WINDOW, MIN_PERIODS = 0.5, 5  # s and periods in the analysis window
 COMPARE_HZ = 50.0  # max_relative_error is taken up to this frequency
 DEFAULT_FREQUENCIES = tuple(float(f) for f in np.geomspace(1.0, 200.0, 12))
@@ -42,14 +45,30 @@ def phasor(t: np.ndarray, x: np.ndarray, f: float) -> complex:
     return complex(a, -b)
 
 
-def _experiment(scenario: Scenario, f: float, wall: float | None, tdpc: str):
+def settle_time(scenario: Scenario, wall: float) -> float:
+    """Seconds before the analysis window: SETTLE, or SETTLE_DECAYS time constants of the
+    slowest pole of the experiments' loops (sampled model, grip on the master, slave free or on
+    the wall) when that is longer (at most MAX_SETTLE). The preload's transient must have died
+    out: a 20 ms channel delay brings the paper's contact mode to 4.4 1/s (1.5 s would leave
+    e^-6.6 of it, 10 % of h12 at 47 Hz); without delay the slowest is 11.4 1/s (1.5 s = 17)."""
+    chain = Chain.from_scenario(scenario, "sampled")
+    decay = min(float(np.min(-closed_loop_poles(chain, k, 0.0, (0.0, GRIP_DAMPING,
+                                                                   GRIP_STIFFNESS)).real))
+                for k in (0.0, wall))
+    if decay <= 0.0:  # unstable: the run says so (the slave leaves the wall or diverges)
+        return SETTLE
+    return min(MAX_SETTLE, max(SETTLE, SETTLE_DECAYS / decay))
+
+
+def _experiment(scenario: Scenario, f: float, wall: float | None, tdpc: str,
+                settle: float = SETTLE):
     """Phasors (v_m, F_h, v_s, F_e) of one sinusoidal run; `wall`: stiffness at 0, or free."""
     periods = max(MIN_PERIODS, math.ceil(MIN_WINDOW * f))
     window = periods / f
     over = {"human.stiffness": GRIP_STIFFNESS, "human.damping": GRIP_DAMPING,
             "human.setpoint": {"type": "sine", "amplitude": AMPLITUDE, "frequency": f,
                                "offset": PRELOAD if wall is not None else 0.0},
-            "duration": SETTLE + window, "master.initial_position": 0.0,
+            "duration": settle + window, "master.initial_position": 0.0,
             "environment.wall_position": 0.0 if wall is not None else -1e3,
             "environment.damping": 0.0,
             "environment.segments": [{"start": 0.0, "stiffness": wall or 0.0}]}
@@ -66,10 +85,11 @@ def measured_hybrid(scenario: Scenario, frequencies, wall: float = 2000.0,
                     tdpc: str = "none") -> np.ndarray:
     """h measured at each frequency (Hz), shape (n, 2, 2)."""
     h = np.empty((len(frequencies), 2, 2), dtype=complex)
+    settle = settle_time(scenario, wall)
     for i, f in enumerate(frequencies):
-        vm, fh, vs, _ = _experiment(scenario, f, None, tdpc)
+        vm, fh, vs, _ = _experiment(scenario, f, None, tdpc, settle)
         h11, h21 = fh / vm, vs / vm
-        vm, fh, vs, fe = _experiment(scenario, f, wall, tdpc)
+        vm, fh, vs, fe = _experiment(scenario, f, wall, tdpc, settle)
         h[i] = [[h11, (fh - h11 * vm) / fe], [h21, (vs - h21 * vm) / fe]]
     return h
 
@@ -87,6 +107,8 @@ def identify(scenario: Scenario, frequencies=DEFAULT_FREQUENCIES, wall: float = 
     h = measured_hybrid(scenario, f, wall, tdpc)
     below = f <= COMPARE_HZ
     report: dict[str, Any] = {"tdpc": tdpc, "wall_stiffness": wall,
+                              "channel": channel_report(scenario,
+                                                        Chain.from_scenario(scenario, "sampled")),
                               "frequencies": f.tolist(), "compare_up_to_hz": COMPARE_HZ,
                               "measured": _entries(h), "models": {}}
     for model in MODELS:

@@ -8,6 +8,16 @@ The chain is stable iff every eigenvalue of the closed-loop matrix lies inside t
 they are returned as s = ln(z) / T (Re s < 0 inside), z = 0 left out, so the continuous
 criteria's right-half-plane test applies unchanged.
 
+Channel delays (`Chain.delay_samples`, D_f and D_b whole samples): the master's command uses
+the slave's packet (q_s, v_s, F_e) of sample k - D_b and the slave's the master's (q_m, v_m, F_h)
+of sample k - D_f, as in the kernel (`telepass.loop`): each delayed packet is a shift register
+of D packets in the state (3 D states per direction), so the closed loop stays exact at the
+samples. In the continuous model a constant delay makes the characteristic equation
+transcendental (infinitely many roots); its poles here are those of the delay replaced by a
+cascade of first-order all-pass sections ((1 - s tau/2n) / (1 + s tau/2n))^n (the (1, 1) Pade
+approximant of e^{-s tau/n}, n times), which converge to the rightmost roots as n grows
+(`delay_sections`); the frequency-domain criteria use e^{-j w tau} itself.
+
 Terminations: the wall F_e = -K_e q_s - B_e v_s, and either a human F_h = -k_h q_m - b_h v_m
 (mass m_h added to the master's) or, with `human=None`, the master velocity imposed (v_m = 0:
 the poles of the open two-port h, which is driven by v_m; F_h is then an output, and a gain
@@ -68,8 +78,13 @@ def _zoh(M_m: float, B_m: float, M_s: float, B_s: float, T: float, K_e: float, B
     return E[:4, :4], E[:4, 4:]
 
 
+MASTER_PACKET, SLAVE_PACKET = [0, 2, 4], [1, 3, 5]  # columns of y each site sends
+
+
 def closed_loop_matrix(chain, K_e: float = 0.0, B_e: float = 0.0, human=None) -> np.ndarray:
-    """The one-period map of X = (q_m, v_m, q_s, v_s, q_m(k-1), q_s(k-1)) (sampled model)."""
+    """The one-period map of X = (q_m, v_m, q_s, v_s, q_m(k-1), q_s(k-1)) (sampled model),
+    followed, with channel delays, by the registers of the master's packets y_m(k-1) ..
+    y_m(k-D_f) and of the slave's y_s(k-1) .. y_s(k-D_b) (3 values each)."""
     T = chain.T
     Phi, Gam = _zoh(chain.M_m, chain.B_m, chain.M_s, chain.B_s, T, float(K_e), float(B_e),
                     None if human is None else tuple(float(x) for x in human))
@@ -79,16 +94,66 @@ def closed_loop_matrix(chain, K_e: float = 0.0, B_e: float = 0.0, human=None) ->
         Cx[2], Cx[3] = 0.0, 0.0
         Cx[2, 0] = Cx[3, 2] = 1.0 / T
         Cp[2, 0] = Cp[3, 1] = -1.0 / T
-    K = chain.G @ Cx, chain.G @ Cp  # F(k) = K[0] x + K[1] p
-    M = np.zeros((6, 6))
-    M[:4, :4] = Phi + Gam @ K[0]
-    M[:4, 4:] = Gam @ K[1]
+    D_f, D_b = chain.delay_samples
+    if D_f == D_b == 0:
+        K = chain.G @ Cx, chain.G @ Cp  # F(k) = K[0] x + K[1] p
+        M = np.zeros((6, 6), dtype=K[0].dtype)  # complex gains: the z-domain tests
+        M[:4, :4] = Phi + Gam @ K[0]
+        M[:4, 4:] = Gam @ K[1]
+        M[4, 0] = M[5, 2] = 1.0  # p(k+1) = (q_m(k), q_s(k))
+        return M
+    return _delayed_matrix(chain.G, Phi, Gam, np.hstack([Cx, Cp]), D_f, D_b)
+
+
+def _delayed_matrix(G, Phi, Gam, Y, D_f: int, D_b: int) -> np.ndarray:
+    """`closed_loop_matrix` with packet registers: Y (6 x 6) gives y(k) from (x, p); a site's
+    command takes its own columns of G on y(k) and the other site's columns on the register
+    holding that site's packet of D samples ago (y(k) itself for D = 0). Only the packet
+    values the other site's command uses (nonzero gains) are registered: P-F keeps one value
+    per sample and direction (F_e backward, q_m forward)."""
+    lines = []  # (command row, columns of y used, delay)
+    for row, other, D in ((0, SLAVE_PACKET, D_b), (1, MASTER_PACKET, D_f)):
+        used = [c for c in other if G[row, c] != 0.0]
+        lines.append((row, used, D if used else 0))
+    n = 6 + sum(len(used) * D for _, used, D in lines)
+    K = np.zeros((2, n))  # F(k) = K X
+    M = np.zeros((n, n))
+    o = 6
+    for (row, used, D), own in zip(lines, (MASTER_PACKET, SLAVE_PACKET), strict=True):
+        K[row, :6] += G[row, own] @ Y[own]
+        if D == 0:
+            K[row, :6] += G[row, used] @ Y[used]
+            continue
+        width = len(used)
+        K[row, o + width * (D - 1):o + width * D] = G[row, used]
+        M[o:o + width, :6] = Y[used]  # the register of lag 1 takes y(k)
+        M[o + width:o + width * D, o:o + width * (D - 1)] = np.eye(width * (D - 1))  # shifts
+        o += width * D
+    M[:4, :4] = Phi
+    M[:4] += Gam @ K
     M[4, 0] = M[5, 2] = 1.0  # p(k+1) = (q_m(k), q_s(k))
     return M
 
 
+def register_states(chain) -> int:
+    """States the packet registers add to the sampled closed loop (`_delayed_matrix`)."""
+    D_f, D_b = chain.delay_samples
+    G = chain.G
+    return (D_b * sum(G[0, c] != 0.0 for c in SLAVE_PACKET)
+            + D_f * sum(G[1, c] != 0.0 for c in MASTER_PACKET))
+
+
 def closed_loop_poles(chain, K_e: float = 0.0, B_e: float = 0.0, human=None) -> np.ndarray:
-    """Poles of the terminated chain (s-plane; for the sampled model ln(z) / T, z != 0)."""
+    """Poles of the terminated chain (s-plane; for the sampled model ln(z) / T, z != 0).
+
+    With `human=None` (v_m imposed) the master's states and the packet registers are left out:
+    the master's command then only sets F_h, and the channel closes no loop unless the slave's
+    command uses F_h, which no built-in controller does (refused with a delay).
+    """
+    delayed = chain.tau_f > 0 or chain.tau_b > 0
+    if human is None and delayed and chain.G[1, 4] != 0.0:
+        raise NotImplementedError("poles with v_m imposed, a channel delay and F_h in the "
+                                  "slave's command")
     if chain.T > 0:
         M = closed_loop_matrix(chain, K_e, B_e, human)
         if human is None:
@@ -98,10 +163,79 @@ def closed_loop_poles(chain, K_e: float = 0.0, B_e: float = 0.0, human=None) -> 
         z = z[np.abs(z) > 1e-300]
         return np.log(z.astype(complex)) / chain.T
     A, B = _continuous(chain, K_e, B_e, human)
-    Acl = A + B @ chain.G @ _measurements(K_e, B_e, human)
+    C = _measurements(K_e, B_e, human)
     if human is None:
-        Acl = Acl[2:, 2:]
-    return np.linalg.eigvals(Acl)
+        Acl = A + B @ chain.G @ C
+        return np.linalg.eigvals(Acl[2:, 2:])
+    if not delayed:
+        return np.linalg.eigvals(A + B @ chain.G @ C)
+    return np.linalg.eigvals(_continuous_delayed(chain, A, B, C))
+
+
+MAX_SECTIONS = 64  # all-pass sections per delayed signal
+PHASE_TOLERANCE = 1e-3  # rad: the cascade's phase error at the chain's fastest rate
+
+
+def delay_sections(tau: float, omega: float) -> int:
+    """Sections n of the all-pass cascade for a delay tau, accurate up to `omega` (rad/s).
+
+    The phase of ((1 - jx/2n) / (1 + jx/2n))^n is -2n arctan(x / 2n) = -x + x^3 / (12 n^2) + ...
+    (x = w tau; Taylor series of arctan), so n = sqrt((w tau)^3 / (12 PHASE_TOLERANCE)) keeps
+    the phase error below PHASE_TOLERANCE at `omega`; between 4 and MAX_SECTIONS.
+    """
+    x = omega * tau
+    return int(min(MAX_SECTIONS, max(4, np.ceil(np.sqrt(x**3 / (12.0 * PHASE_TOLERANCE))))))
+
+
+def allpass_cascade(tau: float, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(A, b, c, d) of n first-order all-pass sections in series, each (a - s) / (a + s) with
+    a = 2n / tau: z' = A z + b u, y = c z + d u approximates y(t) = u(t - tau).
+
+    One section: z' = -a z + a u, y = 2 z - u (its transfer is 2a / (s + a) - 1 = (a - s)/(a + s)).
+    """
+    a = 2.0 * n / tau
+    A, b, c = np.zeros((n, n)), np.zeros(n), np.zeros(n)
+    d = 1.0
+    # the input of section i is u_i = c z + d u, the output of the sections before it
+    for i in range(n):
+        A[i] += a * c
+        A[i, i] -= a
+        b[i] = a * d
+        c = 2.0 * np.eye(n)[i] - c
+        d = -d
+    return A, b, c, d
+
+
+def _continuous_delayed(chain, A, B, C) -> np.ndarray:
+    """Closed loop of the continuous model with a human on the master and the channel delays
+    as all-pass cascades on (q_s, v_s) (backward) and (q_m, v_m) (forward): the packets'
+    forces F_e, F_h are linear in them (`_measurements`)."""
+    G = chain.G
+    K_own = G[0, MASTER_PACKET] @ C[MASTER_PACKET], G[1, SLAVE_PACKET] @ C[SLAVE_PACKET]
+    K_cross = G[0, SLAVE_PACKET] @ C[SLAVE_PACKET], G[1, MASTER_PACKET] @ C[MASTER_PACKET]
+    fastest = np.max(np.abs(np.linalg.eigvals(A + B @ G @ C)))
+    blocks = []  # (command row, plant state delayed, tau)
+    for row, states, tau in ((0, (2, 3), chain.tau_b), (1, (0, 1), chain.tau_f)):
+        for st in states:
+            if K_cross[row][st] != 0.0:  # a signal no command uses needs no delay line
+                blocks.append((row, st, tau))
+    sizes = [delay_sections(tau, fastest) if tau > 0 else 0 for _, _, tau in blocks]
+    n = 4 + sum(sizes)
+    M = np.zeros((n, n))
+    M[:4, :4] = A + B @ np.vstack(K_own)
+    o = 4
+    for (row, st, tau), size in zip(blocks, sizes, strict=True):
+        gain = K_cross[row][st]
+        if size == 0:
+            M[:4, st] += B[:, row] * gain
+            continue
+        Ac, bc, cc, dc = allpass_cascade(tau, size)
+        M[o:o + size, o:o + size] = Ac
+        M[o:o + size, st] = bc
+        M[:4, o:o + size] += np.outer(B[:, row], gain * cc)
+        M[:4, st] += B[:, row] * gain * dc
+        o += size
+    return M
 
 
 def open_poles(chain, K_e: float = 0.0, B_e: float = 0.0) -> np.ndarray:

@@ -8,6 +8,15 @@ simulation (`telepass.controllers.gain_matrix`), in one of two models:
   (held) force through the zero-order hold's phase e^{-sT/2} (forces computed at t_k from the
   measurements at t_k, held over [t_k, t_{k+1})). Valid up to Nyquist, w <= pi/T.
 
+Channel delays (the scenario's `[channel]`, `telepass.channel`): each site's command uses the
+other site's newest received packet, so the terms of the master's command on the slave's
+measurements (q_s, v_s, F_e) carry the backward delay and those of the slave's command on the
+master's (q_m, v_m, F_h) the forward delay: e^{-s tau} in the continuous model (tau the constant
+delay in seconds), z^-D = e^{-s D T} in the sampled one (D the delay in whole samples,
+`telepass.channel.to_samples`, as the kernel rounds it). This is Lawrence's (1993) C1..C4
+channel blocks times e^{-sT_f} / e^{-sT_b} (research notes D.1, level 1 of C.3). Jitter and
+loss are not time-invariant: the model takes the constant part of the delay only.
+
 Power convention of eq. (4): F_h v_m + F_e v_s is power into the system. The hybrid matrix maps
 (v_m, F_e) to (F_h, v_s), so that the chain is passive iff h(jw) + h(jw)^H >= 0 (and no poles in
 the right half-plane). Frequency arrays first: matrices have shape (n_omega, 2, 2).
@@ -20,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from telepass.channel import to_samples
 from telepass.controllers import gain_matrix
 from telepass.scenario import Controller, Device, Scenario
 
@@ -37,24 +47,69 @@ class Chain:
     G: np.ndarray  # 2x6, rows (F_m, F_s), columns (q_m, q_s, v_m, v_s, F_h, F_e)
     T: float = 0.0  # sample period of the `sampled` model; 0: the continuous model
     backward_difference: bool = True  # sampled velocities: backward differences (or measured)
+    tau_f: float = 0.0  # s, forward (master -> slave) delay as modelled (sampled: D_f T)
+    tau_b: float = 0.0  # s, backward (slave -> master) delay as modelled (sampled: D_b T)
 
     @property
     def model(self) -> str:
         return "sampled" if self.T > 0 else "continuous"
 
+    @property
+    def delay_samples(self) -> tuple[int, int]:
+        """(D_f, D_b): the sampled model's delays in whole samples ((0, 0) when continuous)."""
+        if self.T <= 0:
+            return 0, 0
+        return round(self.tau_f / self.T), round(self.tau_b / self.T)
+
     @classmethod
     def of(cls, master: Device, slave: Device, controller: Controller, model: str = "continuous",
-           sample_rate: float = 1000.0, velocity: str = "backward-difference") -> Chain:
+           sample_rate: float = 1000.0, velocity: str = "backward-difference",
+           delays: tuple[float, float] = (0.0, 0.0)) -> Chain:
+        """`delays`: the constant (forward, backward) channel delays in seconds; the sampled
+        model rounds them to whole samples as the kernel does (`telepass.channel.to_samples`)."""
         if model not in MODELS:
             raise ValueError(f"unknown model {model!r} (one of {', '.join(MODELS)})")
         T = 1.0 / sample_rate if model == "sampled" else 0.0
+        tau_f, tau_b = (float(d) for d in delays)
+        if T > 0:
+            tau_f, tau_b = (int(to_samples(d, sample_rate)) * T if d else 0.0
+                            for d in (tau_f, tau_b))
         return cls(master.mass, master.damping, slave.mass, slave.damping,
-                   gain_matrix(controller), T, velocity == "backward-difference")
+                   gain_matrix(controller), T, velocity == "backward-difference", tau_f, tau_b)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, model: str = "continuous") -> Chain:
         return cls.of(scenario.master, scenario.slave, scenario.controller, model,
-                      scenario.sample_rate, scenario.sensors.velocity)
+                      scenario.sample_rate, scenario.sensors.velocity, channel_delays(scenario))
+
+
+def channel_delays(scenario: Scenario) -> tuple[float, float]:
+    """The constant part (s) of the scenario's (forward, backward) channel delays: jitter and
+    loss are not time-invariant and are left out of the frequency-domain model."""
+    ch = scenario.channel
+    return ch.direction("forward").delay, ch.direction("backward").delay
+
+
+def channel_report(scenario: Scenario, chain: Chain) -> dict:
+    """The `channel` entry of `design --json`: the delays the model used, per direction."""
+    ch = scenario.channel
+    out: dict = {}
+    for name, tau, samples in (("forward", chain.tau_f, chain.delay_samples[0]),
+                               ("backward", chain.tau_b, chain.delay_samples[1])):
+        d = ch.direction(name)
+        entry = {"delay": d.delay, "modelled_delay": tau}
+        if chain.T > 0:
+            entry["modelled_samples"] = samples
+        entry["jitter"], entry["loss"] = d.jitter, d.loss
+        out[name] = entry
+    out["note"] = ("the constant part of each delay is modelled (e^{-s tau}; sampled: z^-D); "
+                   "jitter and loss are not LTI and are not in the frequency-domain model")
+    return out
+
+
+def _delay(tau: float, s: np.ndarray):
+    """e^{-s tau}, or exactly 1.0 without a delay (the undelayed numbers stay bit-identical)."""
+    return np.exp(-s * tau) if tau > 0 else 1.0
 
 
 def measurement_transfer(chain: Chain, s: np.ndarray) -> np.ndarray:
@@ -64,8 +119,8 @@ def measurement_transfer(chain: Chain, s: np.ndarray) -> np.ndarray:
 
     continuous: 1/s for positions, 1 for velocities and forces. sampled: positions 1/s,
     velocities D(e^{sT})/s (backward difference) or 1 (measured), forces 1, all times the
-    zero-order hold's phase e^{-sT/2}. A delay of a crossing term (a channel) would multiply
-    entries (0, 1), (0, 3), (0, 5), (1, 0), (1, 2), (1, 4) here.
+    zero-order hold's phase e^{-sT/2}. The terms that cross the channel carry its delay:
+    entries (0, 1), (0, 3), (0, 5) e^{-s tau_b}, entries (1, 0), (1, 2), (1, 4) e^{-s tau_f}.
     """
     s = np.asarray(s, dtype=complex)
     pos = 1.0 / s
@@ -77,16 +132,24 @@ def measurement_transfer(chain: Chain, s: np.ndarray) -> np.ndarray:
         vel, hold = np.ones_like(s), np.ones_like(s)
     one = np.ones_like(s)
     per_column = np.stack([pos, pos, vel, vel, one, one], axis=-1)  # (n, 6)
-    return chain.G[None, :, :] * (hold[:, None, None] * per_column[:, None, :])
+    out = chain.G[None, :, :] * (hold[:, None, None] * per_column[:, None, :])
+    db, df = _delay(chain.tau_b, s), _delay(chain.tau_f, s)
+    if chain.tau_b > 0:
+        out[:, 0, 1::2] *= db[:, None]
+    if chain.tau_f > 0:
+        out[:, 1, 0::2] *= df[:, None]
+    return out
 
 
 def _factors(chain: Chain, s: np.ndarray):
-    """Per unit port variable: position, velocity and the hold on the command (see above)."""
+    """Per unit port variable: position, velocity, the hold on the command, and the forward and
+    backward channel delays on the crossing terms (see above)."""
     pos = 1.0 / s
+    delays = _delay(chain.tau_f, s), _delay(chain.tau_b, s)
     if chain.T > 0:
         vel = (-np.expm1(-s * chain.T)) / (s * chain.T) if chain.backward_difference else 1.0
-        return pos, vel, np.exp(-0.5 * s * chain.T)
-    return pos, 1.0, 1.0
+        return pos, vel, np.exp(-0.5 * s * chain.T), *delays
+    return pos, 1.0, 1.0, *delays
 
 
 def hybrid(chain: Chain, omega: np.ndarray) -> np.ndarray:
@@ -96,14 +159,15 @@ def hybrid(chain: Chain, omega: np.ndarray) -> np.ndarray:
     With the commands F_r = a_r v_m + b_r v_s + f_r F_h + e_r F_e (r = m, s; the gains through
     the measurement transfers), eq. (1) gives P (F_h, v_s) = Q (v_m, F_e) with
     P = [[1 + f_m, b_m], [-f_s, Z_s - b_s]], Q = [[Z_m - a_m, -e_m], [a_s, 1 + e_s]],
-    Z = M s + B; h = P^-1 Q, elementwise over frequency.
+    Z = M s + B; h = P^-1 Q, elementwise over frequency. The crossing terms b_m, e_m (master
+    command on the slave's packet) carry e^{-s tau_b}, a_s, f_s e^{-s tau_f}.
     """
     s = 1j * np.asarray(omega, dtype=float)
-    pos, vel, hold = _factors(chain, s)
+    pos, vel, hold, df, db = _factors(chain, s)
     (g00, g01, g02, g03, g04, g05), (g10, g11, g12, g13, g14, g15) = chain.G
-    a0, b0 = hold * (g00 * pos + g02 * vel), hold * (g01 * pos + g03 * vel)
-    a1, b1 = hold * (g10 * pos + g12 * vel), hold * (g11 * pos + g13 * vel)
-    f0, e0, f1, e1 = hold * g04, hold * g05, hold * g14, hold * g15
+    a0, b0 = hold * (g00 * pos + g02 * vel), hold * (g01 * pos + g03 * vel) * db
+    a1, b1 = hold * (g10 * pos + g12 * vel) * df, hold * (g11 * pos + g13 * vel)
+    f0, e0, f1, e1 = hold * g04, hold * g05 * db, hold * g14 * df, hold * g15
     p11, p22 = 1.0 + f0, chain.M_s * s + chain.B_s - b1
     q11, q12, q22 = chain.M_m * s + chain.B_m - a0, -e0, 1.0 + e1
     det = p11 * p22 + b0 * f1
@@ -171,9 +235,11 @@ def terminated_poles(chain: Chain, K_e: float = 0.0, B_e: float = 0.0) -> np.nda
     The system A(s) u = B(s) v_m with F_e = -(K_e/s + B_e) v_s, times s, is the quadratic
     pencil A0 + A1 s + A2 s^2; its finite eigenvalues (linearised, scipy) are the poles.
     K_e = B_e = 0 gives the poles of the open two-port h. For the sampled model: the exact
-    discrete poles (`telepass.analysis.sampled_poles`) as s = ln(z) / T.
+    discrete poles (`telepass.analysis.sampled_poles`) as s = ln(z) / T. With v_m imposed a
+    channel delay closes no loop (the master's command only sets F_h, which no built-in slave
+    command uses): a delayed chain has the poles of the undelayed one (`open_poles`).
     """
-    if chain.T > 0:
+    if chain.T > 0 or chain.tau_f > 0 or chain.tau_b > 0:
         from telepass.analysis.sampled_poles import open_poles
 
         return open_poles(chain, K_e, B_e)
