@@ -48,3 +48,40 @@ def test_sampled_model_with_the_channel_delays_matches_a_delayed_kernel():
                   dataclasses.replace(chain, tau_f=chain.tau_b, tau_b=chain.tau_f)):
         err = relative_errors(h, hybrid(other, 2 * np.pi * f))[below].max()
         assert sampled < err / 10
+
+
+def test_delayed_sampled_poles_give_the_kernel_decay_and_growth_rates():
+    # A grasp (k_h = 20 N/m, b_h = 20 Ns/m) holding the slave on a 2000 N/m wall, TDPC off:
+    # started at the equilibrium, the oscillation the channel's first packets kick off decays or
+    # grows at the rightmost pole's rate. The exact delayed discrete poles (measured when
+    # written, per delay: pole / kernel fit of the peaks of q_s): 10 ms -3.9328 / -3.9326 1/s,
+    # 16 ms -1.4831 / -1.4831, 22 ms +0.1173 / +0.1173 (unstable, still in contact at 3 s).
+    # Without the delay the same model says -10.9 1/s.
+    import numpy as np
+
+    from telepass.analysis.sampled_poles import closed_loop_poles
+    from telepass.analysis.twoport import Chain
+    from telepass.simulate import simulate
+
+    base = {"human.stiffness": 20.0, "human.damping": 20.0, "tdpc.preset": "none",
+            "human.setpoint": {"type": "constant", "position": -0.5},
+            "environment.wall_position": 0.0, "environment.damping": 0.0,
+            "environment.segments": [{"start": 0.0, "stiffness": 2000.0}]}
+    rest = simulate(telepass.load_scenario("paper", {**base, "duration": 6.0}))
+    q_m, q_s = rest.q_m[-1], rest.q_s[-1]
+    undelayed = closed_loop_poles(Chain.from_scenario(rest.scenario, "sampled"), 2000.0, 0.0,
+                                  (0.0, 20.0, 20.0)).real.max()
+    assert undelayed < -10
+    for delay in (0.010, 0.016, 0.022):
+        sc = telepass.load_scenario("paper", {**base, "duration": 3.0, "channel.delay": delay,
+                                              "master.initial_position": q_m,
+                                              "slave.initial_position": q_s})
+        rate = closed_loop_poles(Chain.from_scenario(sc, "sampled"), 2000.0, 0.0,
+                                 (0.0, 20.0, 20.0)).real.max()
+        run = simulate(sc)
+        assert np.all(run.q_s < 0)  # in contact throughout: the linear loop
+        t = np.arange(len(run.q_s)) / sc.sample_rate
+        a = np.abs(run.q_s - q_s)[t > 0.3]
+        peaks = np.flatnonzero((a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:])) + 1
+        fitted = np.polyfit(t[t > 0.3][peaks], np.log(a[peaks]), 1)[0]
+        assert abs(fitted - rate) < 2e-3, (delay, rate, fitted)

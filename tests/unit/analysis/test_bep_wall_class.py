@@ -83,3 +83,15 @@ def test_design_takes_the_damper_range():
     assert free["be_max"] == 0.0 and damped["be_max"] == 90.0
     assert free["passive"] is True and damped["passive"] is False
     assert damped["mu_lambda_max"] < 0.3 < free["mu_lambda_max"]
+
+
+@pytest.mark.parametrize("model", ["continuous", "sampled"])
+def test_verdict_with_dampers_never_comes_back_as_ke_max_grows(model):
+    # The class grows with K_e_max, and the minimum at each frequency is exact: once BEP fails
+    # it fails for every stiffer class (mu lam = 0.2 switches between 1 and 3.2 kN/m, both
+    # models).
+    chain = chain_with_mu_lambda(PAPER, 0.2, model)
+    verdicts = [bep(chain, ke, (0.0, 50.0)).holds for ke in np.geomspace(1e-3, 1e12, 31)]
+    first_fail = verdicts.index(False)
+    assert 0 < first_fail < len(verdicts)  # not vacuous
+    assert verdicts == [True] * first_fail + [False] * (len(verdicts) - first_fail)
