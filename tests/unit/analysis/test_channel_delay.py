@@ -173,3 +173,15 @@ def test_every_criterion_sees_the_delay():
         chain = Chain.from_scenario(delayed(0.01, 0.01), model)
         assert raisbeck(chain).margin != raisbeck(Chain.from_scenario(PAPER, model)).margin
         assert llewellyn(chain).holds is False
+
+
+def test_a_sampled_delay_beyond_the_register_limit_is_refused_naming_the_key():
+    # P-F registers one value per sample and direction: 250 + 250 > 400 (MAX_REGISTER_STATES)
+    with pytest.raises(telepass.ScenarioError, match=r"channel\.delay: .*500 packet registers"):
+        design_report(telepass.load_scenario("paper", {"channel.delay": 0.25}), model="sampled")
+    with pytest.raises(telepass.ScenarioError, match=r"channel\.backward\.delay"):
+        design_report(delayed(0.0, 0.45), model="sampled")
+    # 200 + 200 = 400 is computed, and the continuous model takes any delay
+    assert design_report(telepass.load_scenario("paper", {"channel.delay": 0.2}),
+                         model="sampled")["channel"]["forward"]["modelled_samples"] == 200
+    assert design_report(delayed(0.0, 0.45))["bounded_environment"]["mu_lambda_max"] > 0
