@@ -7,7 +7,13 @@ import pytest
 from typer.testing import CliRunner
 
 import telepass
-from telepass.analysis.identify import identify, measured_array, measured_hybrid, phasor
+from telepass.analysis.identify import (
+    identify,
+    measured_array,
+    measured_hybrid,
+    phasor,
+    settle_time,
+)
 from telepass.cli import app
 
 PAPER = telepass.load_scenario("paper")
@@ -48,3 +54,12 @@ def test_identify_report_fields():
     # only 5 Hz is below the 50 Hz comparison limit
     for m in r["models"].values():
         assert m["max_relative_error"] == m["relative_error"][0]
+
+
+def test_settle_time_waits_for_the_slowest_pole():
+    # Paper: the slowest pole of the grip experiments is the contact mode at -11.37 1/s, and
+    # 17 / 11.37 = 1.495 s < 1.5 s: the 1.5 s floor. With a 20 ms channel delay that mode is at
+    # -4.419 1/s (sampled exact poles, grip 1000 N/m, 20 Ns/m, wall 2000 N/m): 17 / 4.419 = 3.85 s.
+    assert settle_time(telepass.load_scenario("paper"), 2000.0) == 1.5
+    late = telepass.load_scenario("paper", {"channel.delay": 0.02})
+    assert settle_time(late, 2000.0) == pytest.approx(17 / 4.419, rel=1e-3)
