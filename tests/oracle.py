@@ -137,7 +137,7 @@ def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
                 "E_need": 0.0} for p in ("m", "s")}
     E_in, E_out = {"m": 0.0, "s": 0.0}, {"m": 0.0, "s": 0.0}
     credit, unpaid = {"m": 0.0, "s": 0.0}, {"m": 0.0, "s": 0.0}
-    received, needed = {"m": 0.0, "s": 0.0}, {"m": 0.0, "s": 0.0}
+    received = {"m": 0.0, "s": 0.0}
     rx_scale = {"m": scale, "s": 1.0 / scale}
     drift, refused = 0.0, 0.0  # the slave's: reference offset (master units), refused energy
     for k in range(sc.n_samples + 1):
@@ -179,7 +179,6 @@ def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
         margin = {}
         for p in ("m", "s"):  # each port's observer
             received[p] = max(received[p], other[p]["E_in"])
-            needed[p] = max(needed[p], other[p]["E_need"])
             out_energy = max(-own[p]["dH"], 0.0)
             rx = rx_scale[p] * received[p]
             if diss[p] == "always" or (diss[p] == "when-negative"
@@ -218,7 +217,7 @@ def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
             F_m = (-lam * (c.kp * mu) * q["m"] + lam * c.kp * other["m"]["q"]
                    + lam * c.kv * other["m"]["v"])
         if per_port:
-            harvest = own["m"]["E_in"] - scale * needed["m"]
+            harvest = own["m"]["E_in"] - scale * other["m"]["E_need"]
             F_after = F_m - damping(harvest, "m") * v["m"]
             F_pas = _fit(F_after, v["m"], prev_v["m"], before["m"], masses["m"], T,
                          margin["m"]) - F_m

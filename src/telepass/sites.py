@@ -94,7 +94,6 @@ class SiteState(NamedTuple):
     margin: float = 0.0  # J
     unpaid: float = 0.0  # J
     received: float = 0.0  # J, the largest E_in received from the other site
-    needed: float = 0.0  # J, the largest E_need received from the other site
     delta: float = 0.0  # m (master units), per-port slave: received master position - reference
     refused: float = 0.0  # J, per-port slave: predicted output its controller refused so far
     F_before: float = 0.0  # N, the force held over the period before the current one
@@ -104,7 +103,7 @@ class SiteState(NamedTuple):
 def initial_state(q0_measured):
     """At rest before the run, reading `q0_measured`."""
     return SiteState(q0_measured, 0.0, 0.0, 0.0, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                     0.0, 0.0)
+                     0.0)
 
 
 @njit(cache=True)
@@ -164,7 +163,6 @@ def command(p, s, own, other):
                            p.diss_s, p.scale)
     # this port's observer (`telepass.ports`), kept in every run
     received = max(s.received, other.E_in)
-    needed = max(s.needed, other.E_need)
     credit, margin, unpaid = observe(p.rx_scale * received, s.credit, s.E_out,
                                      max(-own.dH, 0.0), own.dR,
                                      p.diss_m if p.is_master else p.diss_s, s.unpaid)
@@ -183,7 +181,7 @@ def command(p, s, own, other):
     F_pas = 0.0
     refused = s.refused
     if p.per_port and p.is_master:
-        harvest = own.E_in - p.rx_scale * needed
+        harvest = own.E_in - p.rx_scale * other.E_need  # the newest: E_need can fall
         H = harvest
         F_pas = master_force(F, own.v, predicted_velocity(own.v, s.v_prev), T, margin, harvest,
                              p.alpha, p.max_damping, s.F_before, 0.5 * T / p.mass) - F
@@ -198,7 +196,7 @@ def command(p, s, own, other):
     elif p.damper:
         F_pas = -modulated_damping(H, p.alpha, p.max_damping) * own.v
     state = SiteState(own.q, own.v, saturate(F + F_pas, p.max_force), H, False, own.E_in,
-                      s.E_out + max(-own.dH, 0.0), credit, margin, unpaid, received, needed,
+                      s.E_out + max(-own.dH, 0.0), credit, margin, unpaid, received,
                       delta, refused, s.F_held)
     return state, F, F_pas
 
