@@ -11,6 +11,7 @@ import numpy as np
 from numba import njit
 
 from telepass.controllers import controller_forces
+from telepass.gains import gain_matrix
 from telepass.kernel import (
     DIVERGENCE_LIMIT,
     F_E,
@@ -25,22 +26,30 @@ from telepass.kernel import (
     Q_S,
     V_M,
     V_S,
-    VELOCITY_MEASURED,
     W_E,
     W_H,
     W_M,
     W_S,
+    Plant,
     _port_forces,
     _rk4_period,
 )
-from telepass.setpoints import setpoint_stage
+from telepass.scenario import Scenario
+from telepass.setpoints import setpoint_parameters, setpoint_stage, setpoint_table
+from telepass.simulate import force_noise, run_substeps
 from telepass.tdpc import (
+    TdpcOptions,
     actuator_energy,
     balance_update,
+    dissipation_code,
+    energy_scale,
     kinetic_coenergy,
+    max_damping,
     modulated_damping,
     viscous_dissipation,
 )
+
+VELOCITY_BACKWARD, VELOCITY_MEASURED = 0, 1  # velocity_mode: backward difference, true
 
 
 @njit(cache=True, inline="always")
@@ -64,7 +73,7 @@ def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, nois
     n_periods*2*n_sub+1) at t = i T / (2 n_sub), or None to compute them from `human` (a
     separate compilation, the same numbers bit for bit); wall = (q_w, B_e); starts/stiffs =
     stiffness schedule; G = 2x6 controller gains;
-    tdpc = `telepass.tdpc.kernel_parameters`; hardware = (encoder resolution, force-sensor
+    tdpc = `kernel_parameters`; hardware = (encoder resolution, force-sensor
     bias, actuator force limit); noise = force-sensor noise on (F_h, F_e) per sample, shape
     (2, n_periods+1), or (2, 0) for none.
     Returns the number of valid samples (less than n_periods+1 when the run diverged).
@@ -82,6 +91,7 @@ def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, nois
     resolution, bias, max_force = hardware[0], hardware[1], hardware[2]
     noisy = noise.shape[1] > 0
     M_m, B_m, M_s, B_s = dev[0], dev[1], dev[2], dev[3]
+    plant = Plant(M_m, B_m, M_s, B_s, q0[0], q0[1], human, wall[0], wall[1], starts, stiffs)
 
     x_d, xdot_d = setpoint_stage(sp, human, 0, n_sub, sample_rate)
     H = 0.0
@@ -95,8 +105,7 @@ def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, nois
                 and math.isfinite(v_s)) or max(abs(q_m), abs(q_s), abs(v_m),
                                                abs(v_s)) > DIVERGENCE_LIMIT:
             return k
-        F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, human, wall, starts, stiffs, x_d,
-                                xdot_d)
+        F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, plant, x_d, xdot_d)
         # What the controller measures: encoder readings and force-sensor readings.
         qm_meas, qs_meas = _quantise(q_m, resolution), _quantise(q_s, resolution)
         Fh_meas, Fe_meas = F_h + bias, F_e + bias
@@ -150,6 +159,43 @@ def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, nois
         Fm_held = _saturate(F_m + F_pas, max_force)
         Fs_held = _saturate(F_s + F_pas_s, max_force)
         if k < n_periods:
-            x_d, xdot_d = _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp,
-                                      sample_rate, x_d, xdot_d, Fm_held, Fs_held)
+            x_d, xdot_d = _rk4_period(k, T, n_sub, x, plant, sp, sample_rate, x_d, xdot_d,
+                                      Fm_held, Fs_held)
     return n_periods + 1
+
+
+def kernel_parameters(options: TdpcOptions, scenario: Scenario) -> np.ndarray:
+    """The fused kernel's flat TDPC numbers: enabled, dynamics, dissipation codes, scale,
+    alpha, d_max at the master and at the slave, and whether the slave has a damper."""
+    d_max_m, d_max_s = max_damping(options, scenario)
+    return np.array([
+        float(options.enabled), float(options.device_dynamics),
+        dissipation_code(options.master_dissipation),
+        dissipation_code(options.slave_dissipation), energy_scale(options, scenario),
+        options.alpha, d_max_m, d_max_s, float(options.damper_location == "both"),
+    ])
+
+
+def reference_inputs(scenario: Scenario, options: TdpcOptions) -> tuple:
+    """The arguments of `run_kernel` (all but the output array) for a scenario run."""
+    m, s, h, env = scenario.master, scenario.slave, scenario.human, scenario.environment
+    n_sub = run_substeps(scenario)
+    velocity = VELOCITY_MEASURED if scenario.sensors.velocity == "measured" else VELOCITY_BACKWARD
+    return (
+        np.array([m.mass, m.damping, s.mass, s.damping]),
+        np.array([m.initial_position, s.initial_position]),
+        np.concatenate([[h.stiffness, h.damping], setpoint_parameters(h.setpoint)]),
+        setpoint_table(h.setpoint, float(scenario.sample_rate), scenario.n_samples, n_sub),
+        np.array([env.wall_position, env.damping]),
+        np.array([seg.start for seg in env.segments]),
+        np.array([seg.stiffness for seg in env.segments]),
+        gain_matrix(scenario.controller),
+        kernel_parameters(options, scenario),
+        np.array([scenario.sensors.position_resolution, scenario.sensors.force_bias,
+                  scenario.actuators.max_force or np.inf]),
+        force_noise(scenario),
+        float(scenario.sample_rate),
+        scenario.n_samples,
+        n_sub,
+        velocity,
+    )

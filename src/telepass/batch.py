@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from telepass.contact import PRESS_FIELDS
-from telepass.kernel import SIGNALS
+from telepass.kernel import SIGNALS, Plant
 from telepass.loop import run_sites
 from telepass.metrics import row_length, summarise, summary_parameters
 from telepass.scenario import Scenario
@@ -34,6 +34,8 @@ def run_batch(masters, slaves, q0_read, dev, q0, human, sp_tables, sp_index, sp_
     """Run r = 0 .. R-1 with the r-th row of every per-run array; metrics into `rows[r]`.
 
     masters/slaves: `telepass.sites.site_row` rows; q0_read: the sites' initial readings;
+    dev[r] = (M_m, B_m, M_s, B_s), q0[r] = (q_m, q_s), human[r], wall[r] = (q_w, B_e), starts,
+    stiffs: the fields of run r's `telepass.kernel.Plant`;
     `sp_tables[sp_index[r], :, :sp_width[r]]` is run r's set-point table (width 0: none, the
     kernel computes the set-point from `human[r]`); segment arrays are padded to the
     longest schedule (`n_segs[r]` entries are used); `noise[r]` is (2, 0) when no run of the
@@ -49,10 +51,11 @@ def run_batch(masters, slaves, q0_read, dev, q0, human, sp_tables, sp_index, sp_
         seg_starts = starts[r, :n_segs[r]]
         width = min(received_f.shape[1], n + 1)
         qm0, qs0 = q0_read[r, 0], q0_read[r, 1]
+        plant = Plant(dev[r, 0], dev[r, 1], dev[r, 2], dev[r, 3], q0[r, 0], q0[r, 1], human[r],
+                      wall[r, 0], wall[r, 1], seg_starts, stiffs[r, :n_segs[r]])
         sites = (site_from_row(masters[r]), site_from_row(slaves[r]), initial_state(qm0),
-                 initial_state(qs0), at_rest(qm0), at_rest(qs0), dev[r], q0[r], human[r])
-        rest = (wall[r], seg_starts, stiffs[r, :n_segs[r]], noise[r], received_f[r, :width],
-                received_b[r, :width], n, n_sub[r], out)
+                 initial_state(qs0), at_rest(qm0), at_rest(qs0), plant)
+        rest = (noise[r], received_f[r, :width], received_b[r, :width], n, n_sub[r], out)
         if sp_width[r] > 0:
             n_valid[r] = run_sites(*sites, sp_tables[sp_index[r], :, :sp_width[r]], *rest)
         else:
@@ -86,8 +89,10 @@ def run_scenarios(runs: list[tuple[Scenario, str | None]],
     """Simulate each (at least one) (scenario, preset) pair; presets as in `simulate`."""
     inputs = [site_inputs(sc, resolve(sc.tdpc, preset)) for sc, preset in runs]
     R = len(inputs)
-    (masters, slaves, m_state, s_state, _, _, dev, q0, human, sp_table, wall, starts, stiffs,
-     noise, received_f, received_b, n_periods, n_sub) = zip(*inputs, strict=True)
+    (masters, slaves, m_state, s_state, _, _, plants, sp_table, noise, received_f, received_b,
+     n_periods, n_sub) = zip(*inputs, strict=True)
+    starts = [p.starts for p in plants]
+    stiffs = [p.stiffnesses for p in plants]
     present = [t if t is not None else np.zeros((2, 0)) for t in sp_table]
     tables: dict[int, int] = {}  # each shared table once
     sp_index = np.array([tables.setdefault(id(t), len(tables)) for t in present], dtype=np.int64)
@@ -107,9 +112,12 @@ def run_scenarios(runs: list[tuple[Scenario, str | None]],
     run_batch(np.array([site_row(m) for m in masters]),
               np.array([site_row(s) for s in slaves]),
               np.array([[m.q_prev, s.q_prev] for m, s in zip(m_state, s_state, strict=True)]),
-              np.array(dev).reshape(R, 4), np.array(q0).reshape(R, 2),
-              np.array(human).reshape(R, -1), sp_tables, sp_index, sp_width,
-              np.array(wall).reshape(R, 2), pad_starts, pad_stiffs, n_segs, noise_arr,
+              np.array([[p.master_mass, p.master_damping, p.slave_mass, p.slave_damping]
+                        for p in plants]).reshape(R, 4),
+              np.array([[p.q_m0, p.q_s0] for p in plants]).reshape(R, 2),
+              np.array([p.human for p in plants]).reshape(R, -1), sp_tables, sp_index, sp_width,
+              np.array([[p.wall_position, p.wall_damping] for p in plants]).reshape(R, 2),
+              pad_starts, pad_stiffs, n_segs, noise_arr,
               _channel_stack(received_f, n_periods_arr), _channel_stack(received_b, n_periods_arr),
               n_periods_arr, np.array(n_sub, dtype=np.int64), summary, rows, n_valid, series)
     return BatchResult(rows=rows, n_valid=n_valid, series=series if keep_timeseries else None)

@@ -85,29 +85,30 @@ def _held(packets, index, previous, initial):
 
 
 @njit(cache=True)
-def run_sites(master, slave, m_state, s_state, m_initial, s_initial, dev, q0, human, sp, wall,
-              starts, stiffs, noise, received_f, received_b, n_periods, n_sub, out):
+def run_sites(master, slave, m_state, s_state, m_initial, s_initial, plant, sp, noise,
+              received_f, received_b, n_periods, n_sub, out):
     """Simulate samples k = 0 .. n_periods into `out` (SIGNALS x n_periods+1).
 
     master/slave: `telepass.sites.SiteParams`; m_state/s_state: their initial `SiteState`;
     m_initial/s_initial: the packet each site holds of the other before the first arrives
     (master's packet as seen by the slave, and the slave's as seen by the master);
     received_f/received_b: the channel's tables (`telepass.channel`), or empty for the
-    ideal channel. The plant arguments are those `telepass.simulate.kernel_inputs` builds (`sp` the
-    set-point table, or None to compute the set-point from `human`).
+    ideal channel; plant: `telepass.kernel.Plant`; sp: the set-point table
+    (`telepass.setpoints`), or None to compute the set-point from `plant.human`; noise: the
+    force sensors' noise (2, n_periods+1), or (2, 0) for none.
     Returns the number of valid samples (less than n_periods+1 when the run diverged).
     """
     T = 1.0 / master.sample_rate
     x = np.zeros(N_STATE)
-    x[0] = q0[0]
-    x[2] = q0[1]
+    x[0] = plant.q_m0
+    x[2] = plant.q_s0
     ideal = received_f.shape[0] == 0
     packets_m = np.zeros((0 if ideal else n_periods + 1, PACKET_FIELDS))
     packets_s = np.zeros((0 if ideal else n_periods + 1, PACKET_FIELDS))
     held_m, held_s = -1, -1  # index of the packet each site holds of the other
     noisy = noise.shape[1] > 0
     rate = master.sample_rate
-    x_d, xdot_d = setpoint_stage(sp, human, 0, n_sub, rate)
+    x_d, xdot_d = setpoint_stage(sp, plant.human, 0, n_sub, rate)
     for k in range(n_periods + 1):
         t = k / master.sample_rate
         q_m, v_m, q_s, v_s = x[0], x[1], x[2], x[3]
@@ -115,8 +116,7 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, dev, q0, hu
                 and math.isfinite(v_s)) or max(abs(q_m), abs(q_s), abs(v_m),
                                                abs(v_s)) > DIVERGENCE_LIMIT:
             return k
-        F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, human, wall, starts, stiffs, x_d,
-                                xdot_d)
+        F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, plant, x_d, xdot_d)
         own_m = sense(master, m_state, q_m, v_m, F_h, noise[0, k] if noisy else 0.0)
         own_s = sense(slave, s_state, q_s, v_s, F_e, noise[1, k] if noisy else 0.0)
         if ideal:
@@ -154,6 +154,6 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, dev, q0, hu
         out[MARGIN_S, k] = s_state.margin
         out[UNPAID_S, k] = s_state.unpaid
         if k < n_periods:
-            x_d, xdot_d = _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp, rate,
-                                      x_d, xdot_d, m_state.F_held, s_state.F_held)
+            x_d, xdot_d = _rk4_period(k, T, n_sub, x, plant, sp, rate, x_d, xdot_d,
+                                      m_state.F_held, s_state.F_held)
     return n_periods + 1

@@ -8,16 +8,15 @@ import numpy as np
 
 from telepass.budget import check_run_bytes
 from telepass.channel import tables
-from telepass.controllers import gain_matrix
 from telepass.errors import ScenarioError
-from telepass.kernel import SIGNALS, VELOCITY_BACKWARD, VELOCITY_MEASURED
+from telepass.kernel import SIGNALS, Plant
 from telepass.loading import load_scenario
 from telepass.loop import run_sites
 from telepass.result import Result
 from telepass.scenario import Scenario
 from telepass.setpoints import setpoint_parameters, setpoint_table
 from telepass.sites import at_rest, initial_state, quantise, site_parameters
-from telepass.tdpc import kernel_parameters, resolve
+from telepass.tdpc import resolve
 
 # Largest (rate x RK4 step): keeps the plant integration accurate, far inside RK4's stability.
 MAX_RATE_STEP = 0.05
@@ -86,35 +85,24 @@ def channel_tables(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
 
 def site_inputs(scenario: Scenario, options) -> tuple:
     """The arguments of `telepass.loop.run_sites` (all but the output array)."""
-    (dev, q0, human, sp, wall, starts, stiffs, _, _, hardware, noise, _, n, n_sub,
-     _) = kernel_inputs(scenario, options)
-    master, slave = site_parameters(scenario, options)
-    qm0, qs0 = quantise(q0[0], hardware[0]), quantise(q0[1], hardware[0])
-    return (master, slave, initial_state(qm0), initial_state(qs0), at_rest(qm0), at_rest(qs0), dev,
-            q0, human, sp, wall, starts, stiffs, noise, *channel_tables(scenario), n, n_sub)
-
-
-def kernel_inputs(scenario: Scenario, options) -> tuple:
-    """The flat plant, controller and sensor numbers of a run (`site_inputs` takes its plant
-    part; the fused reference kernel in tests/ takes them all)."""
-    m, s, h, env = scenario.master, scenario.slave, scenario.human, scenario.environment
     n_sub = run_substeps(scenario)
-    velocity = VELOCITY_MEASURED if scenario.sensors.velocity == "measured" else VELOCITY_BACKWARD
-    return (
-        np.array([m.mass, m.damping, s.mass, s.damping]),
-        np.array([m.initial_position, s.initial_position]),
-        np.concatenate([[h.stiffness, h.damping], setpoint_parameters(h.setpoint)]),
-        setpoint_table(h.setpoint, float(scenario.sample_rate), scenario.n_samples, n_sub),
-        np.array([env.wall_position, env.damping]),
-        np.array([seg.start for seg in env.segments]),
-        np.array([seg.stiffness for seg in env.segments]),
-        gain_matrix(scenario.controller),
-        kernel_parameters(options, scenario),
-        np.array([scenario.sensors.position_resolution, scenario.sensors.force_bias,
-                  scenario.actuators.max_force or np.inf]),
-        force_noise(scenario),
-        float(scenario.sample_rate),
-        scenario.n_samples,
-        n_sub,
-        velocity,
-    )
+    master, slave = site_parameters(scenario, options)
+    qm0 = quantise(scenario.master.initial_position, scenario.sensors.position_resolution)
+    qs0 = quantise(scenario.slave.initial_position, scenario.sensors.position_resolution)
+    sp = setpoint_table(scenario.human.setpoint, float(scenario.sample_rate), scenario.n_samples,
+                        n_sub)
+    return (master, slave, initial_state(qm0), initial_state(qs0), at_rest(qm0), at_rest(qs0),
+            plant(scenario), sp, force_noise(scenario), *channel_tables(scenario),
+            scenario.n_samples, n_sub)
+
+
+def plant(scenario: Scenario) -> Plant:
+    """The scenario's devices, operator and environment as the compiled plant step takes them."""
+    m, s, h, env = scenario.master, scenario.slave, scenario.human, scenario.environment
+    return Plant(master_mass=m.mass, master_damping=m.damping, slave_mass=s.mass,
+                 slave_damping=s.damping, q_m0=m.initial_position, q_s0=s.initial_position,
+                 human=np.concatenate([[h.stiffness, h.damping],
+                                       setpoint_parameters(h.setpoint)]),
+                 wall_position=env.wall_position, wall_damping=env.damping,
+                 starts=np.array([seg.start for seg in env.segments]),
+                 stiffnesses=np.array([seg.stiffness for seg in env.segments]))

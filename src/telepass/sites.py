@@ -204,10 +204,9 @@ def command(p, s, own, other):
 def site_parameters(scenario, options) -> tuple[SiteParams, SiteParams]:
     """The master's and the slave's `SiteParams` of a scenario run with TDPC `options`."""
     from telepass.controllers import gain_matrix
-    from telepass.tdpc import kernel_parameters
+    from telepass.tdpc import dissipation_code, energy_scale, max_damping
 
     G = gain_matrix(scenario.controller)
-    tdpc = kernel_parameters(options, scenario)
     sensors = scenario.sensors
     T = 1.0 / float(scenario.sample_rate)
     sensitivity = float(G[1, 0] * T + G[1, 2])  # the slave row on the master's motion
@@ -215,23 +214,26 @@ def site_parameters(scenario, options) -> tuple[SiteParams, SiteParams]:
         raise ScenarioError(f"scenario '{scenario.name}'", "controller.type",
                             f"{scenario.controller.type!r} has no site split for the per-port "
                             f"preset {options.preset!r}: its slave does not follow the master")
-    scale = float(tdpc[4])
+    scale = energy_scale(options, scenario)
+    d_max_m, d_max_s = max_damping(options, scenario)
     common = {
         "sample_rate": float(scenario.sample_rate), "resolution": sensors.position_resolution,
         "bias": sensors.force_bias, "noisy": sensors.force_noise > 0.0,
         "max_force": scenario.actuators.max_force or float("inf"),
         "velocity_measured": sensors.velocity == "measured", "tdpc": options.enabled,
-        "dynamics": options.device_dynamics, "diss_m": int(tdpc[2]), "diss_s": int(tdpc[3]),
-        "scale": scale, "alpha": float(tdpc[5]), "per_port": options.per_port,
+        "dynamics": options.device_dynamics,
+        "diss_m": dissipation_code(options.master_dissipation),
+        "diss_s": dissipation_code(options.slave_dissipation),
+        "scale": scale, "alpha": float(options.alpha), "per_port": options.per_port,
         "drift_gain": options.drift_gain,
     }
     master = SiteParams(is_master=True, mass=scenario.master.mass,
                         damping=scenario.master.damping, gains=tuple(G[0].tolist()),
-                        max_damping=float(tdpc[6]), damper=options.enabled,
+                        max_damping=d_max_m, damper=options.enabled,
                         sensitivity=0.0, rx_scale=scale, **common)
     slave = SiteParams(is_master=False, mass=scenario.slave.mass,
                        damping=scenario.slave.damping, gains=tuple(G[1].tolist()),
-                       max_damping=float(tdpc[7]),
+                       max_damping=d_max_s,
                        damper=options.enabled and options.damper_location == "both",
                        sensitivity=sensitivity, rx_scale=1.0 / scale if scale else math.inf,
                        **common)

@@ -142,25 +142,25 @@ def default_max_damping(M: float, sample_rate: float) -> float:
     return 0.5 * sampled_damping_limit(M, sample_rate)
 
 
-def kernel_parameters(options: TdpcOptions, scenario: Scenario) -> np.ndarray:
-    """Flat numbers for the kernel: enabled, dynamics, dissipation codes, scale, alpha,
-    d_max at the master and at the slave, and whether the slave has a damper."""
+def energy_scale(options: TdpcOptions, scenario: Scenario) -> float:
+    """eq. (15): the weight lam/mu of the slave side with energy scaling, else 1."""
     c = scenario.controller
-    scale = c.force_scale / c.position_scale if options.energy_scaling else 1.0
-    d_max = []
-    for device in (scenario.master, scenario.slave):
-        if options.max_damping is None:
-            d_max.append(default_max_damping(device.mass, scenario.sample_rate))
-        elif options.max_damping == "none":
-            d_max.append(np.inf)
-        else:
-            d_max.append(float(options.max_damping))
-    return np.array([
-        float(options.enabled), float(options.device_dynamics),
-        _DISSIPATION_CODES[options.master_dissipation],
-        _DISSIPATION_CODES[options.slave_dissipation], scale, options.alpha, d_max[0], d_max[1],
-        float(options.damper_location == "both"),
-    ])
+    return c.force_scale / c.position_scale if options.energy_scaling else 1.0
+
+
+def max_damping(options: TdpcOptions, scenario: Scenario) -> tuple[float, float]:
+    """The damper limit of the master's and of the slave's port, Ns/m."""
+    if options.max_damping == "none":
+        return np.inf, np.inf
+    if options.max_damping is not None:
+        return float(options.max_damping), float(options.max_damping)
+    return tuple(default_max_damping(d.mass, scenario.sample_rate)  # type: ignore[return-value]
+                 for d in (scenario.master, scenario.slave))
+
+
+def dissipation_code(strategy: str) -> int:
+    """NEVER, ALWAYS or WHEN_NEGATIVE for a `*_dissipation` option."""
+    return _DISSIPATION_CODES[strategy]
 
 
 @njit(cache=True)

@@ -8,12 +8,12 @@ samples).
 
 import numpy as np
 import pytest
-from tests.reference_kernel import run_kernel
+from tests.reference_kernel import reference_inputs, run_kernel
 
 import telepass
 from telepass.kernel import N_PAPER_SIGNALS, SIGNALS
 from telepass.loop import run_sites
-from telepass.simulate import kernel_inputs, site_inputs
+from telepass.simulate import site_inputs
 from telepass.tdpc import PRESETS, resolve
 
 # the paper's presets: the ones the fused kernel knows (the per-port ones are tested elsewhere)
@@ -32,7 +32,7 @@ CASES = {
 def _both(sc, preset):
     options = resolve(sc.tdpc, preset)
     old = np.zeros((len(SIGNALS), sc.n_samples + 1))
-    n_old = run_kernel(*kernel_inputs(sc, options), old)
+    n_old = run_kernel(*reference_inputs(sc, options), old)
     new = np.zeros_like(old)
     n_new = run_sites(*site_inputs(sc, options), new)
     return (n_old, old), (n_new, new)

@@ -12,7 +12,7 @@ from telepass.budget import MAX_RUN_BYTES, check_run_bytes, run_bytes
 from telepass.contact import PRESS_FIELDS
 from telepass.kernel import SIGNALS
 from telepass.metrics import press_capacity
-from telepass.simulate import kernel_inputs, plant_substeps
+from telepass.simulate import plant_substeps, site_inputs
 
 simulate_module = importlib.import_module("telepass.simulate")  # not the function
 
@@ -47,9 +47,9 @@ def test_the_estimate_is_what_a_run_allocates():
     estimate = run_bytes(sc, n_sub)
     result = telepass.simulate(sc, "extended")
     assert sum(a.nbytes for a in result.arrays().values()) == estimate["result"]
-    inputs = kernel_inputs(sc, result.tdpc)
-    assert inputs[3].nbytes == estimate["setpoint"]
-    assert inputs[10].nbytes == estimate["noise"]
+    *_, sp, noise, _, _, _, _ = site_inputs(sc, result.tdpc)
+    assert sp.nbytes == estimate["setpoint"]
+    assert noise.nbytes == estimate["noise"]
     assert np.zeros((len(SIGNALS), sc.n_samples + 1)).nbytes == estimate["output"]
     presses = press_capacity(sc.n_samples + 1) * len(PRESS_FIELDS) * 8
     assert presses == estimate["presses"]

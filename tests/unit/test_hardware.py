@@ -2,12 +2,12 @@
 
 import numpy as np
 import pytest
-from tests.reference_kernel import run_kernel
+from tests.reference_kernel import reference_inputs, run_kernel
 
 import telepass
 from telepass.kernel import SIGNALS
 from telepass.setpoints import setpoint_table
-from telepass.simulate import kernel_inputs, plant_substeps
+from telepass.simulate import plant_substeps
 from telepass.tdpc import resolve
 
 FREE = {"duration": 1.0, "environment.segments.1.start": 0.5,
@@ -60,7 +60,7 @@ def test_a_stiff_wall_needs_the_refined_plant_step():
     sc = telepass.load_scenario("paper", {"duration": 6.0, "environment.segments.1.start": 3.0,
                                           "environment.segments.0.stiffness":
                                           1e7, "environment.segments.1.stiffness": 1e7})
-    inputs = list(kernel_inputs(sc, resolve(sc.tdpc, "extended")))
+    inputs = list(reference_inputs(sc, resolve(sc.tdpc, "extended")))
     assert inputs[-2] == plant_substeps(sc) == 81
 
     def run(n_sub):

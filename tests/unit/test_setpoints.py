@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from tests.reference_kernel import run_kernel
+from tests.reference_kernel import reference_inputs, run_kernel
 
 import telepass
 from telepass import setpoints
@@ -19,7 +19,6 @@ from telepass.setpoints import (
     stage_count,
     table_bytes,
 )
-from telepass.simulate import kernel_inputs
 from telepass.tdpc import resolve
 
 
@@ -70,7 +69,7 @@ def _with_table(args, table):
 @pytest.mark.parametrize("preset", ["none", "extended"])
 def test_a_run_without_the_table_is_bit_identical(overrides, preset):
     sc = telepass.load_scenario("paper", {"duration": 9.0, **overrides})
-    args = kernel_inputs(sc, resolve(sc.tdpc, preset))
+    args = reference_inputs(sc, resolve(sc.tdpc, preset))
     table = setpoints._cached_table(sc.human.setpoint, sc.sample_rate, sc.n_samples, args[-2])
     with_table, without = (np.zeros((len(SIGNALS), sc.n_samples + 1)) for _ in range(2))
     assert run_kernel(*_with_table(args, table), with_table) == run_kernel(
@@ -81,8 +80,8 @@ def test_a_run_without_the_table_is_bit_identical(overrides, preset):
 
 def test_the_table_is_read_only_and_shared():
     sc = telepass.load_scenario("paper")
-    a = kernel_inputs(sc, resolve(sc.tdpc, "none"))[3]
-    b = kernel_inputs(sc, resolve(sc.tdpc, "extended"))[3]
+    a = reference_inputs(sc, resolve(sc.tdpc, "none"))[3]
+    b = reference_inputs(sc, resolve(sc.tdpc, "extended"))[3]
     assert a is b
     assert not a.flags.writeable
     with pytest.raises(ValueError, match="read-only"):
