@@ -105,20 +105,24 @@ def sweep(scenario: Scenario | str | os.PathLike[str], grid: Mapping[str, Any],
 
 def design(scenario: Scenario | str | os.PathLike[str], ke_max: float | None = None,
            overrides: Mapping[str, Any] | list[str] | str | None = None,
-           model: str = "continuous") -> dict[str, Any]:
+           model: str = "continuous", be_max: float = 0.0) -> dict[str, Any]:
     """The frequency-domain design of `scenario` (Section III-A and the further criteria), the
     `telepass design --json` payload without the provenance fields. `ke_max` (N/m, > 0) bounds
-    the springs of Bounded Environment Passivity; default: the stiffest segment. `model`:
-    `continuous` (the paper's) or `sampled` (the two-port as the kernel runs it)."""
+    the springs of Bounded Environment Passivity; default: the stiffest segment; `be_max`
+    (Ns/m, >= 0) its dampers. `model`: `continuous` (the paper's) or `sampled` (the two-port as
+    the kernel runs it)."""
     from telepass.analysis.design import design_report
     from telepass.loading import load_scenario
 
     scenario = _scenario_argument(scenario)
     if ke_max is not None and (isinstance(ke_max, bool) or not isinstance(ke_max, int | float)):
         raise TypeError(f"ke_max must be a number or None, not {type(ke_max).__name__}")
+    if isinstance(be_max, bool) or not isinstance(be_max, int | float):
+        raise TypeError(f"be_max must be a number, not {type(be_max).__name__}")
     with _api_errors():
         sc = load_scenario(scenario, _overrides_argument(overrides), "overrides")
-        return design_report(sc, None if ke_max is None else float(ke_max), model)
+        return design_report(sc, None if ke_max is None else float(ke_max), model,
+                             be_max=float(be_max))
 
 
 def _scenario_argument(value: Any) -> Any:

@@ -11,7 +11,6 @@ from pathlib import Path
 
 from telepass import provenance
 from telepass.analysis.operator import operator_report, operator_sentence
-from telepass.analysis.twoport import Chain
 from telepass.contact import is_unstable, segment_verdicts
 from telepass.hardware_effects import CONDITIONS, hardware_markdown, hardware_runs
 from telepass.jsontext import to_json
@@ -201,6 +200,6 @@ def reproduce(out: Path, formats: tuple[str, ...] = ("png",),
     directory.write_text("summary.md", summary_markdown(
         claims, transparency_markdown(runs) + hardware_markdown(hardware)
         + ["", "## Bounded Operator (Section VII)", "", operator_sentence(operator_report(
-            Chain.from_scenario(paper), paper.human.damping, paper.human.stiffness))]))
+            paper, "continuous"))]))
     directory.finish()
     return claims

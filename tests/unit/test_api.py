@@ -37,6 +37,7 @@ SHORT = {"duration": 0.5, "environment.segments.1.start": 0.25}
     (lambda: telepass.load_scenario("paper", overrides=[("controller.kp", 1)]),
      "overrides items must be 'key=value' strings"),
     (lambda: telepass.design("paper", ke_max="500"), "ke_max must be a number"),
+    (lambda: telepass.design("paper", be_max=None), "be_max must be a number"),
     (lambda: telepass.design(3.5), "scenario must be a Scenario"),
 ])
 def test_wrong_types_are_type_errors_naming_the_parameter(call, message):
@@ -56,6 +57,7 @@ def test_wrong_types_are_type_errors_naming_the_parameter(call, message):
     (lambda: telepass.load_scenario("paper", {"controller.kpp": 1}),
      "overrides: controller.kpp: unknown key"),
     (lambda: telepass.design("paper", ke_max=-1.0), "ke_max: must be a finite stiffness"),
+    (lambda: telepass.design("paper", be_max=-1.0), "be_max: must be a finite damping"),
 ])
 def test_value_errors_name_the_parameter_not_a_cli_option(call, message):
     with pytest.raises(telepass.ScenarioError, match=f"^{message}") as info:
@@ -92,6 +94,9 @@ def test_design_is_exported_and_takes_names_or_scenarios():
     assert report["bounded_environment"]["ke_max"] == 2000.0  # the stiffest segment
     at_500 = telepass.design(paper, ke_max=500)
     assert at_500["bounded_environment"]["passive"] is True
+    damped = telepass.design(paper, ke_max=500, be_max=5)
+    assert damped["bounded_environment"] == design_report(paper, 500.0, be_max=5.0)[
+        "bounded_environment"] and damped["bounded_environment"]["be_max"] == 5.0
     with pytest.raises(telepass.ScenarioError, match="no wall to design for.*give ke_max"):
         telepass.design("free-space")  # the error names the API's parameter, not --ke-max
 

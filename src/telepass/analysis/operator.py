@@ -18,6 +18,7 @@ from telepass.analysis.criteria import POLE_TOL, Verdict, omega_grid, refined_mi
 from telepass.analysis.design import largest_passing, search_margin
 from telepass.analysis.sampled_poles import closed_loop_poles
 from telepass.analysis.twoport import Chain, hybrid
+from telepass.scenario import Scenario
 
 DAMPING_LIMIT = 1e6  # Ns/m: a chain needing more operator damping is reported as never passive
 
@@ -75,13 +76,29 @@ def min_operator_damping(chain: Chain, stiffness: float, mass: float = 0.0) -> f
     return 1.0 / inv
 
 
-def operator_report(chain: Chain, damping: float, stiffness: float, mass: float = 0.0) -> dict:
-    """The `bounded_operator` entry of `design --json`."""
+def operator_mu_lambda_max(scenario: Scenario, damping: float, stiffness: float,
+                           mass: float = 0.0, model: str = "continuous") -> float | None:
+    """Largest mu*lam for which the slave port is passive with this operator (lam varied, mu
+    kept, as `design`'s other bounds); None when every mu*lam up to 1e12 passes."""
+    from telepass.analysis.design import chain_with_mu_lambda
+
+    return largest_passing(
+        lambda x: search_margin(
+            lambda r: bounded_operator(chain_with_mu_lambda(scenario, x, model), damping,
+                                       stiffness, mass, r)), 0.1)
+
+
+def operator_report(scenario: Scenario, model: str, mass: float = 0.0) -> dict:
+    """The `bounded_operator` entry of `design --json`, for the scenario's human (stiffness and
+    damping) and an added hand mass."""
+    chain = Chain.from_scenario(scenario, model)
+    damping, stiffness = scenario.human.damping, scenario.human.stiffness
     v = bounded_operator(chain, damping, stiffness, mass)
     return {"human_damping": damping, "human_stiffness": stiffness, "human_mass": mass,
             "passive": v.holds, "margin": v.margin,
             "worst_frequency": v.worst_omega / (2.0 * np.pi),
-            "min_operator_damping": min_operator_damping(chain, stiffness, mass)}
+            "min_operator_damping": min_operator_damping(chain, stiffness, mass),
+            "mu_lambda_max": operator_mu_lambda_max(scenario, damping, stiffness, mass, model)}
 
 
 def operator_sentence(report: dict) -> str:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import telepass
-from telepass.analysis.design import design_report
+from telepass.analysis.design import chain_with_mu_lambda, design_report
 from telepass.analysis.operator import (
     bounded_operator,
     human_impedance,
@@ -87,5 +87,15 @@ def test_design_reports_it_and_reproduce_says_it():
     text = operator_sentence(r)
     assert "not passive" in text and f"{r['min_operator_damping']:.3g} Ns/m" in text
     assert "Fig. 6" in text
-    assert "passive (it needs" in operator_sentence(operator_report(
-        Chain.from_scenario(PAPER), 8.0, K_H))
+    firm = telepass.load_scenario(PAPER, {"human.damping": 8.0})
+    assert "passive (it needs" in operator_sentence(operator_report(firm, "continuous"))
+
+
+def test_the_largest_mu_lambda_for_the_operator_is_where_the_slave_port_stops_being_passive():
+    # the paper's operator (20 N/m, 4 Ns/m) is not enough at mu*lam = 0.375: the bound is
+    # below it, and a direct check of the criterion brackets it within 1e-6 relative
+    bound = design_report(PAPER)["bounded_operator"]["mu_lambda_max"]
+    assert 0.0 < bound < 0.375
+    for x, passes in ((bound * (1 - 1e-6), True), (bound * (1 + 1e-6), False)):
+        chain = chain_with_mu_lambda(PAPER, x)
+        assert bounded_operator(chain, 4.0, K_H).holds is passes
