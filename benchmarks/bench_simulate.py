@@ -1,7 +1,8 @@
 """Median wall time of one 15 s paper-scenario run per TDPC preset, after a warm-up.
 
 Run: .venv/bin/python benchmarks/bench_simulate.py [--repeat N]
-Also times the CLI end to end (`telepass run --tdpc extended`, compiled code cached on disk).
+Also a delayed channel (`[channel] delay = 0.05`, `extended`) against the ideal one, and the
+CLI end to end (`telepass run --tdpc extended`, compiled code cached on disk).
 """
 
 from __future__ import annotations
@@ -51,6 +52,11 @@ def main() -> None:
         print(f"  {preset:14s} simulate() {whole * 1e3:6.2f} ms   two-site loop {kernel * 1e3:6.2f}"
               f" ms   metrics and verdicts "
               f"{summary * 1e3:5.2f} ms")
+    delayed = telepass.load_scenario(sc, {"channel.delay": 0.05})
+    ideal_s = median_seconds(lambda: telepass.simulate(sc, "extended"), args.repeat)
+    delayed_s = median_seconds(lambda: telepass.simulate(delayed, "extended"), args.repeat)
+    print(f"  extended, channel delay 50 ms: simulate() {delayed_s * 1e3:6.2f} ms, "
+          f"{delayed_s / ideal_s:.2f} x the ideal channel's {ideal_s * 1e3:.2f} ms")
     with tempfile.TemporaryDirectory() as out_dir:
         cmd = [sys.executable, "-m", "telepass", "run", "--tdpc", "extended", "--out", out_dir]
         wall = median_seconds(lambda: subprocess.run(cmd, check=True, capture_output=True), 5)

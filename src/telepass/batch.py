@@ -14,11 +14,12 @@ import numpy as np
 from numba import njit
 
 from telepass.contact import PRESS_FIELDS
+from telepass.jit import JIT
 from telepass.kernel import SIGNALS
 from telepass.loop import run_sites
 from telepass.metrics import row_length, summarise, summary_parameters
 from telepass.scenario import Scenario
-from telepass.setpoints import sample_setpoints
+from telepass.setpoints import sample_table
 from telepass.simulate import site_inputs
 from telepass.sites import Packet, initial_state, site_from_row, site_row
 from telepass.tdpc import resolve
@@ -27,10 +28,10 @@ N_SIGNALS = len(SIGNALS)
 N_PRESS_FIELDS = len(PRESS_FIELDS)
 
 
-@njit(cache=True, nogil=True)
+@njit(**JIT, nogil=True)
 def run_batch(masters, slaves, q0_read, dev, q0, human, sp_tables, sp_index, sp_width, wall,
               starts, stiffs, n_segs, noise, received_f, received_b, n_periods, n_sub, summary,
-              rows, n_valid, series):
+              xd_tables, xd_index, rows, n_valid, series):
     """Run r = 0 .. R-1 with the r-th row of every per-run array; metrics into `rows[r]`.
 
     masters/slaves: `telepass.sites.site_row` rows; q0_read: the sites' initial readings;
@@ -39,13 +40,17 @@ def run_batch(masters, slaves, q0_read, dev, q0, human, sp_tables, sp_index, sp_
     longest schedule (`n_segs[r]` entries are used); `noise[r]` is (2, 0) when no run of the
     batch is noisy, else padded with zeros; received_f/received_b: (R, 0) when every run has
     the ideal channel, else (R, samples) (`arange` for an ideal run, which is the same);
-    `summary[r]` = `summary_parameters`. `series` is (R, signals, samples) to keep the time
-    series, or (0, 0, 0) not to.
+    `summary[r]` = `summary_parameters`; `xd_tables[xd_index[r], :samples]` is run r's
+    set-point at its samples (`telepass.setpoints.sample_table`, as `run_summary` has it).
+    `series` is (R, signals, samples) to keep the time series, or (0, 0, 0) not to.
     """
     keep = series.shape[0] > 0
+    # one output array for the whole batch: a run writes, and its metrics and kept series
+    # read, its first n_valid samples only
+    flat = np.empty(N_SIGNALS * (n_periods.max() + 1))
     for r in range(dev.shape[0]):
         n = n_periods[r]
-        out = np.zeros((N_SIGNALS, n + 1))
+        out = flat[:N_SIGNALS * (n + 1)].reshape((N_SIGNALS, n + 1))
         seg_starts = starts[r, :n_segs[r]]
         width = min(received_f.shape[1], n + 1)
         qm0, qs0 = q0_read[r, 0], q0_read[r, 1]
@@ -59,8 +64,8 @@ def run_batch(masters, slaves, q0_read, dev, q0, human, sp_tables, sp_index, sp_
         else:
             n_valid[r] = run_sites(*sites, None, *rest)
         presses = np.empty(((n + 1) // 2 + 1, N_PRESS_FIELDS))  # press_capacity(n + 1)
-        x_d = sample_setpoints(None, human[r], n + 1, 1, summary[r, 0])  # as run_summary
-        summarise(out, n_valid[r], n + 1, seg_starts, summary[r], x_d, rows[r], presses)
+        summarise(out, n_valid[r], n + 1, seg_starts, summary[r], xd_tables[xd_index[r], :n + 1],
+                  rows[r], presses)
         if keep:
             series[r, :, :n_valid[r]] = out[:, :n_valid[r]]
             series[r, :, n_valid[r]:] = np.nan  # after a divergence: no data, not zeros
@@ -82,6 +87,13 @@ def _stack_padded(arrays: list[np.ndarray], fill: float = 0.0) -> np.ndarray:
     return stacked
 
 
+def _shared(tables: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Each distinct (shared) table once, stacked and padded, and the index of each run's."""
+    found: dict[int, int] = {}
+    index = np.array([found.setdefault(id(t), len(found)) for t in tables], dtype=np.int64)
+    return _stack_padded(list({id(t): t for t in tables}.values())), index
+
+
 def run_scenarios(runs: list[tuple[Scenario, str | None]],
                   keep_timeseries: bool = False) -> BatchResult:
     """Simulate each (at least one) (scenario, preset) pair; presets as in `simulate`."""
@@ -90,9 +102,7 @@ def run_scenarios(runs: list[tuple[Scenario, str | None]],
     (masters, slaves, m_state, s_state, _, _, dev, q0, human, sp_table, wall, starts, stiffs,
      noise, received_f, received_b, n_periods, n_sub) = zip(*inputs, strict=True)
     present = [t if t is not None else np.zeros((2, 0)) for t in sp_table]
-    tables: dict[int, int] = {}  # each shared table once
-    sp_index = np.array([tables.setdefault(id(t), len(tables)) for t in present], dtype=np.int64)
-    sp_tables = _stack_padded(list({id(t): t for t in present}.values()))
+    sp_tables, sp_index = _shared(present)
     sp_width = np.array([t.shape[1] for t in present], dtype=np.int64)
     n_segs = np.array([len(s) for s in starts], dtype=np.int64)
     width = int(n_segs.max())
@@ -105,6 +115,9 @@ def run_scenarios(runs: list[tuple[Scenario, str | None]],
     samples = int(n_periods_arr.max()) + 1
     series = np.zeros((R, N_SIGNALS, samples) if keep_timeseries else (0, 0, 0))
     summary = np.array([summary_parameters(sc) for sc, _ in runs])
+    x_d = [sample_table(sc.human.setpoint, float(sc.sample_rate), n + 1)
+           for (sc, _), n in zip(runs, n_periods, strict=True)]
+    xd_tables, xd_index = _shared(x_d)
     run_batch(np.array([site_row(m) for m in masters]),
               np.array([site_row(s) for s in slaves]),
               np.array([[m.q_prev, s.q_prev] for m, s in zip(m_state, s_state, strict=True)]),
@@ -112,7 +125,8 @@ def run_scenarios(runs: list[tuple[Scenario, str | None]],
               np.array(human).reshape(R, -1), sp_tables, sp_index, sp_width,
               np.array(wall).reshape(R, 2), pad_starts, pad_stiffs, n_segs, noise_arr,
               _channel_stack(received_f, n_periods_arr), _channel_stack(received_b, n_periods_arr),
-              n_periods_arr, np.array(n_sub, dtype=np.int64), summary, rows, n_valid, series)
+              n_periods_arr, np.array(n_sub, dtype=np.int64), summary, xd_tables, xd_index, rows,
+              n_valid, series)
     return BatchResult(rows=rows, n_valid=n_valid, series=series if keep_timeseries else None)
 
 

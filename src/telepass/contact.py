@@ -38,6 +38,7 @@ import math
 import numpy as np
 from numba import njit
 
+from telepass.jit import JIT
 from telepass.scenario import Scenario
 
 VERDICTS = ("no-contact", "stable", "decaying", "bouncing", "diverged")
@@ -85,7 +86,7 @@ def contact_parameters(scenario: Scenario) -> np.ndarray:
     return np.array([gap, c.rebound_fraction, c.rebound_floor, c.decay_ratio])
 
 
-@njit(cache=True, nogil=True)
+@njit(**JIT, nogil=True)
 def classify(flights, n_flights, peak, start, end, params):
     """Verdict of one press from its internal flights: (verdict, rebounds, max, ratio, e, i).
 
@@ -118,7 +119,7 @@ def classify(flights, n_flights, peak, start, end, params):
     return verdict, n, highest, ratio, e, impact
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(**JIT, nogil=True, inline="always")
 def _larger(current, value):
     return value if math.isnan(current) else max(current, value)
 
@@ -126,7 +127,7 @@ def _larger(current, value):
 FIT_MIN_SAMPLES = 8  # fewer contact samples: no felt stiffness
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(**JIT, nogil=True, inline="always")
 def fit_add(A, b, dq, v, a, y):
     """Add one sample to the normal equations of y = c0 dq + c1 v + c2 a + c3."""
     x0, x1, x2 = dq, v, a
@@ -146,7 +147,7 @@ def fit_add(A, b, dq, v, a, y):
     b[3] += y
 
 
-@njit(cache=True, nogil=True)
+@njit(**JIT, nogil=True)
 def felt_stiffness(A, b):
     """The stiffness felt: -c0 of the least-squares fit of the felt force -F_h on the master's
     displacement, velocity and acceleration and a constant (so the master's own inertia and
@@ -168,7 +169,7 @@ def felt_stiffness(A, b):
     return -c[0]
 
 
-@njit(cache=True, nogil=True)
+@njit(**JIT, nogil=True)
 def press_table(q_s, v_s, q_m, v_m, F_h, pushing, n_valid, diverged, sample_rate, q_w,
                 starts, params, presses):
     """Find the presses of a run and classify them into `presses` (rows: PRESS_FIELDS).

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from numba import njit
 
+from telepass.jit import JIT
 from telepass.models import device_acceleration, human_force, stiffness_at, wall_force
 from telepass.setpoints import setpoint_stage
 
@@ -23,7 +24,7 @@ VELOCITY_BACKWARD, VELOCITY_MEASURED = 0, 1
 DIVERGENCE_LIMIT = 10.0  # m or m/s: a state beyond this is reported as diverged
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def _port_forces(t, q_m, v_m, q_s, v_s, human, wall, starts, stiffs, x_d, xdot_d):
     """F_h on the master and F_e on the slave at time t."""
     F_h = human_force(human[0], human[1], x_d, xdot_d, q_m, v_m)
@@ -31,7 +32,7 @@ def _port_forces(t, q_m, v_m, q_s, v_s, human, wall, starts, stiffs, x_d, xdot_d
     return F_h, F_e
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def _rates(t, q_m, v_m, q_s, v_s, dev, human, wall, starts, stiffs, x_d, xdot_d, Fm, Fs):
     """Accelerations (eq. 1) and the powers of actuator m, actuator s, human, environment."""
     F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, human, wall, starts, stiffs, x_d, xdot_d)
@@ -40,7 +41,7 @@ def _rates(t, q_m, v_m, q_s, v_s, dev, human, wall, starts, stiffs, x_d, xdot_d,
     return a_m, a_s, Fm * v_m, Fs * v_s, F_h * v_m, F_e * v_s
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _rk4_period(k, T, n_sub, x, dev, human, wall, starts, stiffs, sp, sample_rate, x_d, xdot_d,
                 Fm, Fs):
     """Advance the plant state `x` in place over period k with held forces.

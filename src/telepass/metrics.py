@@ -42,6 +42,7 @@ from telepass.contact import (
     fit_add,
     press_table,
 )
+from telepass.jit import JIT
 from telepass.kernel import F_E, F_H, F_PAS, F_PAS_S, H_ROW, Q_M, Q_S, V_M, V_S
 from telepass.scenario import Scenario
 
@@ -97,7 +98,7 @@ def summary_parameters(scenario: Scenario) -> np.ndarray:
                             c.force_scale], contact_parameters(scenario)])
 
 
-@njit(cache=True, nogil=True)
+@njit(**JIT, nogil=True)
 def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
     """Fill `row` (RUN_FIELDS, SEGMENT_FIELDS) and `presses` from `out[:, :n_valid]`.
 
@@ -247,12 +248,11 @@ def _press_dict(p: np.ndarray, sample_rate: float, flags: list[str]) -> dict[str
 
 
 def setpoint_at_samples(scenario: Scenario, n_samples: int) -> np.ndarray:
-    """The operator's set-point x_d at samples k = 0 .. n_samples - 1 (as the batch has it)."""
-    from telepass.setpoints import sample_setpoints, setpoint_parameters
+    """The operator's set-point x_d at samples k = 0 .. n_samples - 1 (as the batch has it);
+    read-only, shared by the runs that agree on it (`telepass.setpoints.sample_table`)."""
+    from telepass.setpoints import sample_table
 
-    h = scenario.human
-    human = np.concatenate([[h.stiffness, h.damping], setpoint_parameters(h.setpoint)])
-    return sample_setpoints(None, human, n_samples, 1, float(scenario.sample_rate))
+    return sample_table(scenario.human.setpoint, float(scenario.sample_rate), n_samples)
 
 
 def run_summary(scenario: Scenario, out: np.ndarray, n_valid: int

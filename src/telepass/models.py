@@ -10,20 +10,22 @@ from __future__ import annotations
 
 from numba import njit
 
+from telepass.jit import JIT
 
-@njit(cache=True)
+
+@njit(**JIT)
 def device_acceleration(M: float, B: float, v: float, F_total: float) -> float:
     """Acceleration of a 1-DOF device, eq. (1): F_h + F_m = M q'' + B q' (resp. F_e + F_s)."""
     return (F_total - B * v) / M
 
 
-@njit(cache=True)
+@njit(**JIT)
 def human_force(K_h: float, B_h: float, x_d: float, xdot_d: float, q: float, v: float) -> float:
     """Force of the human on the master: a spring-damper between set-point and handle."""
     return K_h * (x_d - q) + B_h * (xdot_d - v)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def wall_force(q_w: float, K_e: float, B_e: float, q: float, v: float) -> float:
     """Force of a unilateral spring(-damper) wall on the slave; it pushes, it never pulls.
 
@@ -35,7 +37,7 @@ def wall_force(q_w: float, K_e: float, B_e: float, q: float, v: float) -> float:
     return F if F > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(**JIT)
 def stiffness_at(starts, stiffnesses, t: float) -> float:
     """Wall stiffness of the segment schedule at time t (segments start at `starts`)."""
     i = 0

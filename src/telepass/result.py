@@ -61,10 +61,13 @@ class Result:
     @classmethod
     def from_kernel(cls, scenario: Scenario, tdpc: TdpcOptions, out: np.ndarray,
                     n_valid: int) -> Result:
+        """The run in `out` (`run_sites`'s array, SIGNALS x samples): its rows become the
+        Result's arrays, without a copy, so `out` must not be reused."""
         from telepass.metrics import kernel_metrics
 
         n_total = out.shape[1]
-        arrays = {name: out[i, :n_valid].copy() for i, name in enumerate(SIGNALS)}
+        # rows of `out` (C order: each is contiguous), not copies: `out` is the run's own
+        arrays = {name: out[i, :n_valid] for i, name in enumerate(SIGNALS)}
         t = np.arange(n_valid) / scenario.sample_rate
         return cls(scenario=scenario, tdpc=tdpc, t=t, diverged=n_valid < n_total,
                    metrics=kernel_metrics(scenario, out, n_valid), **arrays)

@@ -1,12 +1,12 @@
 """The human set-point x_d(t) and its rate at the kernel's stage times, bounded in memory.
 
 The kernel needs the set-point at every half RK4 step, stage time i / (2 n_sub sample_rate).
-A run of a size that fits `TABLE_MAX_BYTES` reads it from a table computed once with numpy and
-shared, read-only, by every run that agrees on it (a sweep would otherwise spend its time on
-the same sines); a longer run gets no table and the kernel evaluates the same expression
-itself (`setpoint_at`). Both give the same numbers bit for bit: numpy's float64 sin/cos and
-the scalar ones the compiled code calls are the same libm functions here, and a test holds
-the two to `np.array_equal`.
+A run of a size that fits `TABLE_MAX_BYTES` reads it from a table computed once and shared,
+read-only, by every run that agrees on it (a sweep would otherwise spend its time on the same
+sines); a longer run gets no table and the kernel evaluates the same expression itself. Both
+are `setpoint_at`, compiled (the table in one pass), so they give the same numbers bit for
+bit, and a test holds them to `np.array_equal`. The metrics read x_d at the samples alone,
+from a smaller table of their own (`sample_table`).
 """
 
 from __future__ import annotations
@@ -17,10 +17,12 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
+from telepass.jit import JIT
 from telepass.scenario import ConstantSetpoint, SineSetpoint
 
 TABLE_MAX_BYTES = 4 * 2**20  # 15 s at 1 kHz and 2 RK4 steps per period take 0.96 MB
-CACHED_TABLES = 16  # so the cache holds at most 64 MiB
+SAMPLE_TABLE_MAX_BYTES = 2**20  # x_d at the samples alone (the metrics'): 131 s at 1 kHz
+CACHED_TABLES = 16  # so the caches hold at most 64 + 16 MiB
 
 
 def setpoint_parameters(sp: SineSetpoint | ConstantSetpoint) -> np.ndarray:
@@ -57,19 +59,20 @@ def setpoint_table(sp: SineSetpoint | ConstantSetpoint, sample_rate: float, n_sa
 @lru_cache(maxsize=CACHED_TABLES)
 def _cached_table(sp: SineSetpoint | ConstantSetpoint, sample_rate: float, n_samples: int,
                   n_sub: int) -> np.ndarray:
-    t = np.arange(stage_count(n_samples, n_sub)) / (2 * n_sub * sample_rate)
-    if sp.type == "sine":
-        w = 2.0 * np.pi * sp.frequency
-        angle = w * t + sp.phase
-        table = np.vstack([sp.offset + sp.amplitude * np.sin(angle),
-                           sp.amplitude * w * np.cos(angle)])
-    else:
-        table = np.vstack([np.full_like(t, sp.position), np.zeros_like(t)])
+    table = np.empty((2, stage_count(n_samples, n_sub)))
+    _fill_table(table, setpoint_parameters(sp), n_sub, sample_rate)
     table.setflags(write=False)  # shared by every run that agrees on it
     return table
 
 
-@njit(cache=True)
+@njit(**JIT)
+def _fill_table(table, sp, n_sub, sample_rate):
+    """table[:, i] = `setpoint_at(sp, i / (2 n_sub sample_rate))`: one pass, no temporaries."""
+    for i in range(table.shape[1]):
+        table[0, i], table[1, i] = setpoint_at(sp, i / (2 * n_sub * sample_rate))
+
+
+@njit(**JIT)
 def setpoint_at(sp, t: float) -> tuple[float, float]:
     """x_d(t) and its rate from `setpoint_parameters`, as the table holds them."""
     if sp[0] == 0.0:
@@ -78,7 +81,7 @@ def setpoint_at(sp, t: float) -> tuple[float, float]:
     return sp[1] + sp[2] * math.sin(angle), sp[5] * math.cos(angle)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def setpoint_stage(table, human, i, n_sub, sample_rate):
     """x_d and its rate at stage i, from the table, or computed when it is None, from
     `human` = (K_h, B_h, *`setpoint_parameters`) at t = i / (2 n_sub sample_rate).
@@ -91,7 +94,33 @@ def setpoint_stage(table, human, i, n_sub, sample_rate):
     return table[0, i], table[1, i]
 
 
-@njit(cache=True)
+def sample_table(sp: SineSetpoint | ConstantSetpoint, sample_rate: float,
+                 n_samples: int) -> np.ndarray:
+    """x_d at samples k = 0 .. n_samples - 1, computed (`sample_setpoints`), read-only and
+    shared by every run that agrees on it (a sweep's runs, repeated `simulate` calls)."""
+    if 8 * n_samples > SAMPLE_TABLE_MAX_BYTES:  # a long run: its own, not kept
+        return _sample_table(sp, sample_rate, n_samples)
+    return _cached_sample_table(sp, sample_rate, n_samples)
+
+
+def _sample_table(sp: SineSetpoint | ConstantSetpoint, sample_rate: float,
+                  n_samples: int) -> np.ndarray:
+    human = np.concatenate([[0.0, 0.0], setpoint_parameters(sp)])  # K_h, B_h are not read
+    table = sample_setpoints(None, human, n_samples, 1, sample_rate)
+    table.setflags(write=False)
+    return table
+
+
+_cached_sample_table = lru_cache(maxsize=CACHED_TABLES)(_sample_table)
+
+
+def clear_caches() -> None:
+    """Forget the shared tables (a benchmark timing their computation)."""
+    _cached_table.cache_clear()
+    _cached_sample_table.cache_clear()
+
+
+@njit(**JIT)
 def sample_setpoints(table, human, n_samples, n_sub, sample_rate):
     """x_d at samples k = 0 .. n_samples - 1 (stage k 2 n_sub), from the table or computed."""
     x_d = np.empty(n_samples)
