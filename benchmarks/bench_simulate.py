@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 import telepass
+from telepass.channel import arrivals
 from telepass.kernel import SIGNALS
 from telepass.loop import run_sites
 from telepass.metrics import run_summary
@@ -55,8 +56,15 @@ def main() -> None:
     delayed = telepass.load_scenario(sc, {"channel.delay": 0.05})
     ideal_s = median_seconds(lambda: telepass.simulate(sc, "extended"), args.repeat)
     delayed_s = median_seconds(lambda: telepass.simulate(delayed, "extended"), args.repeat)
+
+    def fresh_channel():
+        arrivals.cache_clear()  # as a sweep over delays computes each run's tables
+        telepass.simulate(delayed, "extended")
+
+    fresh_s = median_seconds(fresh_channel, args.repeat)
     print(f"  extended, channel delay 50 ms: simulate() {delayed_s * 1e3:6.2f} ms, "
-          f"{delayed_s / ideal_s:.2f} x the ideal channel's {ideal_s * 1e3:.2f} ms")
+          f"{delayed_s / ideal_s:.2f} x the ideal channel's {ideal_s * 1e3:.2f} ms; with its "
+          f"channel tables computed: {fresh_s * 1e3:.2f} ms, {fresh_s / ideal_s:.2f} x")
     with tempfile.TemporaryDirectory() as out_dir:
         cmd = [sys.executable, "-m", "telepass", "run", "--tdpc", "extended", "--out", out_dir]
         wall = median_seconds(lambda: subprocess.run(cmd, check=True, capture_output=True), 5)
