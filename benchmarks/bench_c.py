@@ -6,8 +6,9 @@ the run metrics (`telepass.metrics.summarise`: per-segment and per-phase sums, t
 with its rebounds and verdicts, the felt-stiffness fits). This script compiles it (`cc -O2`),
 checks that it reproduces telepass's numbers (the end state and every metric of the row bit
 for bit, the two felt stiffnesses, which C solves without LAPACK, to 1e-9), and prints the
-medians after a warm-up. The C program recomputes its set-point table in every run; telepass
-keeps it between runs, so both telepass figures are given. Skips cleanly without a C compiler.
+medians of rounds that time each contender in turn, after a warm-up. Both sides are timed
+with the set-point table computed in each run and with it kept between runs (as telepass
+keeps it). Skips cleanly without a C compiler.
 
 Run: .venv/bin/python benchmarks/bench_c.py [--repeat N]
 """
@@ -17,9 +18,11 @@ from __future__ import annotations
 import argparse
 import math
 import shutil
+import statistics
 import subprocess
-import sys
 import tempfile
+import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -32,24 +35,34 @@ from telepass.setpoints import clear_caches
 from telepass.simulate import site_inputs
 from telepass.tdpc import resolve
 
-sys.path.insert(0, str(Path(__file__).parent))
-from bench_simulate import median_seconds  # noqa: E402
-
 SOURCE = Path(__file__).parent / "c" / "paper_kernel.c"
 
 
-def c_run(repeat: int, cached: bool = False) -> list[float] | None:
-    """(median seconds, q_m end, q_s end, H end, *metrics row) of the C program, or None;
-    `cached`: its set-point table computed once, before the timed runs."""
+@contextmanager
+def c_program():
+    """The compiled C program (a path), or None without a C compiler."""
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
-        return None
+        yield None
+        return
     with tempfile.TemporaryDirectory() as tmp:
         binary = Path(tmp) / "paper_kernel"
         subprocess.run([cc, "-O2", "-o", str(binary), str(SOURCE), "-lm"], check=True)
-        command = [str(binary), str(repeat), *(["cached"] if cached else [])]
-        line = subprocess.run(command, check=True, capture_output=True, text=True).stdout
+        yield binary
+
+
+def c_output(binary: Path, repeat: int, cached: bool = False) -> list[float]:
+    """(median seconds, q_m end, q_s end, H end, *metrics row) of `repeat` timed runs of the
+    C program after its warm-up; `cached`: its set-point table computed once, before them."""
+    command = [str(binary), str(repeat), *(["cached"] if cached else [])]
+    line = subprocess.run(command, check=True, capture_output=True, text=True).stdout
     return [float(v) for v in line.split()]
+
+
+def c_run(repeat: int, cached: bool = False) -> list[float] | None:
+    """`c_output` of a freshly compiled program, or None without a C compiler."""
+    with c_program() as binary:
+        return None if binary is None else c_output(binary, repeat, cached)
 
 
 def agreement(result: telepass.Result, c: list[float]) -> list[str]:
@@ -76,38 +89,61 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeat", type=int, default=30)
     args = parser.parse_args()
-    c = c_run(args.repeat)
-    if c is None:
-        print("no C compiler (cc/gcc) found: skipped")
-        return
-    c_cached = c_run(args.repeat, cached=True)
+    with c_program() as binary:
+        if binary is None:
+            print("no C compiler (cc/gcc) found: skipped")
+            return
+        compare(binary, args.repeat)
+
+
+def compare(binary: Path, repeat: int) -> None:
+    """Agreement, then the medians of `repeat` rounds, each timing every contender once in
+    turn (one C run is its own process: its warm-up, then one timed run), so that a shared,
+    noisy machine slows them alike and the ratios hold."""
     sc = telepass.load_scenario("paper")
-    wrong = agreement(telepass.simulate(sc, "extended"), c[1:])
-    print(f"paper scenario, preset extended, ideal channel, median of {args.repeat} after a "
-          "warm-up")
-    print(f"  C and telepass agree on the end state and all {len(c) - 4} metrics of the row: "
-          f"{'yes' if not wrong else 'NO: ' + '; '.join(wrong)}")
+    print(f"paper scenario, preset extended, ideal channel, median of {repeat} rounds after "
+          "a warm-up")
+    for cached in (False, True):
+        wrong = agreement(telepass.simulate(sc, "extended"), c_output(binary, 1, cached)[1:])
+        table = "kept between runs" if cached else "computed in each run"
+        print(f"  C (set-point table {table}) and telepass agree on the end state and all "
+              f"48 metrics of the row: {'yes' if not wrong else 'NO: ' + '; '.join(wrong)}")
     inputs = site_inputs(sc, resolve(sc.tdpc, "extended"))
     out = np.zeros((len(SIGNALS), sc.n_samples + 1))
-    kernel = median_seconds(lambda: run_sites(*inputs, out), args.repeat)
-    cached = median_seconds(lambda: telepass.simulate(sc, "extended"), args.repeat)
 
     def cold():
         clear_caches()
         telepass.simulate(sc, "extended")
 
-    uncached = median_seconds(cold, args.repeat)
-    same = agreement(telepass.simulate(sc, "extended"), c_cached[1:]) == []
+    def timed(fn) -> float:
+        t0 = time.perf_counter()
+        fn()
+        return time.perf_counter() - t0
+
+    contenders = {
+        "c": lambda: c_output(binary, 1)[0],
+        "c cached": lambda: c_output(binary, 1, cached=True)[0],
+        "simulate cold": lambda: timed(cold),
+        "simulate": lambda: timed(lambda: telepass.simulate(sc, "extended")),
+        "loop": lambda: timed(lambda: run_sites(*inputs, out)),
+    }
+    for fn in contenders.values():  # warm-up: loads or compiles the kernel
+        fn()
+    times: dict[str, list[float]] = {name: [] for name in contenders}
+    for _ in range(repeat):
+        for name, fn in contenders.items():
+            times[name].append(fn())
+    m = {name: statistics.median(values) for name, values in times.items()}
     print("  with the set-point table computed in each run:")
-    print(f"    C (set-point table, kernel, run metrics)  {c[0] * 1e3:7.2f} ms")
-    print(f"    telepass simulate()                       {uncached * 1e3:7.2f} ms "
-          f"({uncached / c[0]:.2f} x C)")
-    print(f"  with the set-point table kept between runs (C agrees: {'yes' if same else 'NO'}):")
-    print(f"    C (kernel, run metrics)                   {c_cached[0] * 1e3:7.2f} ms")
-    print(f"    telepass simulate()                       {cached * 1e3:7.2f} ms "
-          f"({cached / c_cached[0]:.2f} x C)")
-    print(f"    telepass run_sites (the loop) alone       {kernel * 1e3:7.2f} ms "
-          f"({kernel / c_cached[0]:.2f} x C)")
+    print(f"    C (set-point table, kernel, run metrics)  {m['c'] * 1e3:7.2f} ms")
+    print(f"    telepass simulate()                       {m['simulate cold'] * 1e3:7.2f} ms "
+          f"({m['simulate cold'] / m['c']:.2f} x C)")
+    print("  with the set-point table kept between runs:")
+    print(f"    C (kernel, run metrics)                   {m['c cached'] * 1e3:7.2f} ms")
+    print(f"    telepass simulate()                       {m['simulate'] * 1e3:7.2f} ms "
+          f"({m['simulate'] / m['c cached']:.2f} x C)")
+    print(f"    telepass run_sites (the loop) alone       {m['loop'] * 1e3:7.2f} ms "
+          f"({m['loop'] / m['c cached']:.2f} x C)")
 
 
 if __name__ == "__main__":
