@@ -98,8 +98,9 @@ def main() -> None:
 
 def compare(binary: Path, repeat: int) -> None:
     """Agreement, then the medians of `repeat` rounds, each timing every contender once in
-    turn (one C run is its own process: its warm-up, then one timed run), so that a shared,
-    noisy machine slows them alike and the ratios hold."""
+    turn, after one untimed run of its own (the C program is a process per round: its warm-up,
+    then one timed run), so that a shared, noisy machine slows them alike and the ratios
+    hold."""
     sc = telepass.load_scenario("paper")
     print(f"paper scenario, preset extended, ideal channel, median of {repeat} rounds after "
           "a warm-up")
@@ -115,7 +116,8 @@ def compare(binary: Path, repeat: int) -> None:
         clear_caches()
         telepass.simulate(sc, "extended")
 
-    def timed(fn) -> float:
+    def timed(fn) -> float:  # as the C program: one run to warm the caches, one timed
+        fn()
         t0 = time.perf_counter()
         fn()
         return time.perf_counter() - t0
@@ -134,16 +136,20 @@ def compare(binary: Path, repeat: int) -> None:
         for name, fn in contenders.items():
             times[name].append(fn())
     m = {name: statistics.median(values) for name, values in times.items()}
+    low = {name: min(values) for name, values in times.items()}
+
+    def line(label: str, name: str, c: str | None = None) -> None:
+        ratio = (f" ({m[name] / m[c]:.2f} x C; fastest runs {low[name] / low[c]:.2f} x)"
+                 if c else "")
+        print(f"    {label:42s}{m[name] * 1e3:7.2f} ms{ratio}")
+
     print("  with the set-point table computed in each run:")
-    print(f"    C (set-point table, kernel, run metrics)  {m['c'] * 1e3:7.2f} ms")
-    print(f"    telepass simulate()                       {m['simulate cold'] * 1e3:7.2f} ms "
-          f"({m['simulate cold'] / m['c']:.2f} x C)")
+    line("C (set-point table, kernel, run metrics)", "c")
+    line("telepass simulate()", "simulate cold", "c")
     print("  with the set-point table kept between runs:")
-    print(f"    C (kernel, run metrics)                   {m['c cached'] * 1e3:7.2f} ms")
-    print(f"    telepass simulate()                       {m['simulate'] * 1e3:7.2f} ms "
-          f"({m['simulate'] / m['c cached']:.2f} x C)")
-    print(f"    telepass run_sites (the loop) alone       {m['loop'] * 1e3:7.2f} ms "
-          f"({m['loop'] / m['c cached']:.2f} x C)")
+    line("C (kernel, run metrics)", "c cached")
+    line("telepass simulate()", "simulate", "c cached")
+    line("telepass run_sites (the loop) alone", "loop", "c cached")
 
 
 if __name__ == "__main__":
