@@ -1,7 +1,8 @@
 """Median wall time of one 15 s paper-scenario run per TDPC preset, after a warm-up.
 
 Run: .venv/bin/python benchmarks/bench_simulate.py [--repeat N]
-Also times the CLI end to end (`telepass run --tdpc extended`, compiled code cached on disk).
+Also a delayed channel (`[channel] delay = 0.05`, `extended`) against the ideal one, and the
+CLI end to end (`telepass run --tdpc extended`, compiled code cached on disk).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import time
 import numpy as np
 
 import telepass
+from telepass.channel import arrivals
 from telepass.kernel import SIGNALS
 from telepass.loop import run_sites
 from telepass.metrics import run_summary
@@ -51,6 +53,18 @@ def main() -> None:
         print(f"  {preset:14s} simulate() {whole * 1e3:6.2f} ms   two-site loop {kernel * 1e3:6.2f}"
               f" ms   metrics and verdicts "
               f"{summary * 1e3:5.2f} ms")
+    delayed = telepass.load_scenario(sc, {"channel.delay": 0.05})
+    ideal_s = median_seconds(lambda: telepass.simulate(sc, "extended"), args.repeat)
+    delayed_s = median_seconds(lambda: telepass.simulate(delayed, "extended"), args.repeat)
+
+    def fresh_channel():
+        arrivals.cache_clear()  # as a sweep over delays computes each run's tables
+        telepass.simulate(delayed, "extended")
+
+    fresh_s = median_seconds(fresh_channel, args.repeat)
+    print(f"  extended, channel delay 50 ms: simulate() {delayed_s * 1e3:6.2f} ms, "
+          f"{delayed_s / ideal_s:.2f} x the ideal channel's {ideal_s * 1e3:.2f} ms; with its "
+          f"channel tables computed: {fresh_s * 1e3:.2f} ms, {fresh_s / ideal_s:.2f} x")
     with tempfile.TemporaryDirectory() as out_dir:
         cmd = [sys.executable, "-m", "telepass", "run", "--tdpc", "extended", "--out", out_dir]
         wall = median_seconds(lambda: subprocess.run(cmd, check=True, capture_output=True), 5)

@@ -38,6 +38,7 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
+from telepass.jit import JIT
 from telepass.scenario import ChannelDirection as Direction
 from telepass.scenario import Scenario
 
@@ -85,7 +86,7 @@ def _losses(rng: np.random.Generator, d: Direction, n: int) -> np.ndarray:
     return _gilbert_elliott(rng.random(n), p, r, start_bad)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _gilbert_elliott(draws, p, r, bad):
     """Lost packets of the two-state chain driven by uniform `draws` (one per packet)."""
     lost = np.empty(draws.shape[0], dtype=np.bool_)
@@ -106,19 +107,8 @@ def arrivals(d: Direction, n_samples: int, sample_rate: float, seed: int,
     rng = np.random.default_rng([seed, stream])
     lost = _losses(rng, d, n_samples)
     total = np.maximum(d.delay + _jitter(rng, d, n_samples), 0.0)
-    arrival = np.arange(n_samples) + to_samples(total, sample_rate)
-    delivered = np.flatnonzero(~lost)
-    if d.order == "fifo" and delivered.size:
-        arrival[delivered] = np.maximum.accumulate(arrival[delivered])
-    # RFC 4737: a packet is reordered when it arrives after a packet sent later
-    times = arrival[delivered]
-    later = np.minimum.accumulate(times[::-1])[::-1]
-    reordered = int(np.count_nonzero(times[:-1] > later[1:]))
-    newest = np.full(n_samples, -1, dtype=np.int64)
-    inside = delivered[arrival[delivered] < n_samples]
-    np.maximum.at(newest, arrival[inside], inside)
-    received = np.maximum.accumulate(newest)
-    arrival[lost] = -1
+    arrival, received, inside, reordered = _deliver(to_samples(total, sample_rate), lost,
+                                                    d.order == "fifo")
     delays = (arrival[inside] - inside) / sample_rate  # of the packets that arrived in the run
     received.setflags(write=False)
     arrival.setflags(write=False)
@@ -127,6 +117,44 @@ def arrivals(d: Direction, n_samples: int, sample_rate: float, seed: int,
                     mean_delay=float(delays.mean()) if delays.size else math.nan,
                     max_delay=float(delays.max()) if delays.size else math.nan,
                     reordered=reordered)
+
+
+@njit(**JIT)
+def _deliver(steps, lost, fifo):
+    """From each packet's delay in samples and whether it is lost: (arrival, received,
+    inside, reordered): the sample each packet arrives at (-1 if lost; fifo: never before
+    the one sent before it), the newest packet held at each sample (-1 before the first),
+    the packets that arrive within the run, and how many were reordered (RFC 4737: they
+    arrive after a packet sent later)."""
+    n = steps.shape[0]
+    arrival = np.empty(n, dtype=np.int64)
+    newest = np.full(n, -1, dtype=np.int64)
+    inside = np.empty(n, dtype=np.int64)
+    n_inside = 0
+    queue = -1  # fifo: the arrival of the last delivered packet
+    for i in range(n):
+        if lost[i]:
+            arrival[i] = -1
+            continue
+        a = i + steps[i]
+        if fifo:
+            a = max(a, queue)
+            queue = a
+        arrival[i] = a
+        if a < n:
+            inside[n_inside] = i
+            n_inside += 1
+            newest[a] = max(newest[a], i)
+    reordered = 0
+    earliest = np.iinfo(np.int64).max  # the earliest arrival of a packet sent later
+    for i in range(n - 1, -1, -1):
+        if arrival[i] >= 0:
+            if arrival[i] > earliest:
+                reordered += 1
+            earliest = min(earliest, arrival[i])
+    for k in range(1, n):
+        newest[k] = max(newest[k], newest[k - 1])
+    return arrival, newest, inside[:n_inside], reordered
 
 
 DIRECTIONS = ("forward", "backward")  # stream 0 and 1 of the scenario's seed

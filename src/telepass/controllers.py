@@ -12,11 +12,12 @@ from __future__ import annotations
 from numba import njit
 
 from telepass.gains import COMMANDS, MEASUREMENTS, gain_matrix
+from telepass.jit import JIT
 
 __all__ = ["COMMANDS", "MEASUREMENTS", "controller_forces", "gain_matrix"]
 
 
-@njit(cache=True)
+@njit(**JIT)
 def controller_forces(G, q_m: float, q_s: float, v_m: float, v_s: float, F_h: float, F_e: float):
     """Actuator commands (F_m, F_s) = G y at one sample."""
     F_m = G[0, 0] * q_m + G[0, 1] * q_s + G[0, 2] * v_m + G[0, 3] * v_s

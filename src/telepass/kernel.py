@@ -13,6 +13,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from telepass.jit import JIT
 from telepass.models import device_acceleration, human_force, stiffness_at, wall_force
 from telepass.setpoints import setpoint_stage
 
@@ -66,7 +67,7 @@ class Plant(NamedTuple):
     stiffnesses: np.ndarray  # N/m, of each segment
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def _port_forces(t, q_m, v_m, q_s, v_s, plant, x_d, xdot_d):
     """F_h on the master and F_e on the slave at time t."""
     F_h = human_force(plant.human[0], plant.human[1], x_d, xdot_d, q_m, v_m)
@@ -75,7 +76,7 @@ def _port_forces(t, q_m, v_m, q_s, v_s, plant, x_d, xdot_d):
     return F_h, F_e
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def _rates(t, q_m, v_m, q_s, v_s, plant, x_d, xdot_d, Fm, Fs):
     """Accelerations (eq. 1) and the powers of actuator m, actuator s, human, environment."""
     F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, plant, x_d, xdot_d)
@@ -84,7 +85,7 @@ def _rates(t, q_m, v_m, q_s, v_s, plant, x_d, xdot_d, Fm, Fs):
     return a_m, a_s, Fm * v_m, Fs * v_s, F_h * v_m, F_e * v_s
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _rk4_period(k, T, n_sub, x, plant, sp, sample_rate, x_d, xdot_d, Fm, Fs):
     """Advance the plant state `x` in place over period k with held forces.
 

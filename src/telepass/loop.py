@@ -20,6 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
+from telepass.jit import JIT
 from telepass.kernel import (
     DIVERGENCE_LIMIT,
     E_IN_M,
@@ -55,14 +56,14 @@ from telepass.sites import Packet, command, sense
 PACKET_FIELDS = len(Packet._fields)  # a packet history row
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def _store(packets, k, p):
     row = packets[k]
     row[0], row[1], row[2], row[3], row[4], row[5] = p.q, p.v, p.F, p.dH, p.dK, p.dR
     row[6], row[7] = p.E_in, p.E_need
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def _held(packets, index, previous, initial):
     """The packet a receiver holds: the newest received (`index`), its energy since the one
     held before (`previous`) unless it is that one's direct successor; `initial` before any.
@@ -84,7 +85,7 @@ def _held(packets, index, previous, initial):
     return Packet(row[0], row[1], row[2], dH, dK, dR, row[6], row[7])
 
 
-@njit(cache=True)
+@njit(**JIT)
 def run_sites(master, slave, m_state, s_state, m_initial, s_initial, plant, sp, noise,
               received_f, received_b, n_periods, n_sub, out):
     """Simulate samples k = 0 .. n_periods into `out` (SIGNALS x n_periods+1).

@@ -55,18 +55,19 @@ import math
 
 from numba import njit
 
+from telepass.jit import JIT
 from telepass.tdpc import ALWAYS, WHEN_NEGATIVE, modulated_damping
 
 VELOCITY_GUARD = 1e-6  # m/s: below this a passivity controller does not act
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def split(E_in, E_out, dH):
     """(E_in, E_out) after booking the period's eq. (7) energy dH."""
     return (E_in + dH, E_out) if dH > 0.0 else (E_in, E_out - dH)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def observe(received, credit, E_out_before, out, dR, dissipation, unpaid):
     """One period of a port's observer: (credit, margin, unpaid) after booking `out`.
 
@@ -86,7 +87,7 @@ def observe(received, credit, E_out_before, out, dR, dissipation, unpaid):
     return credit, before - out, unpaid
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def predicted_velocity(v, v_prev):
     """2 v(k) - v(k-1): the next period's mean velocity if the forces stay as they were.
 
@@ -95,7 +96,7 @@ def predicted_velocity(v, v_prev):
     return 2.0 * v - v_prev
 
 
-@njit(cache=True)
+@njit(**JIT)
 def fit_output(F, v_next, T, margin, F_before, reach):
     """The force nearest to F whose predicted output over the next period is at most
     max(margin, 0), moving F towards 0 (the controller only takes force away).
@@ -124,7 +125,7 @@ def fit_output(F, v_next, T, margin, F_before, reach):
     return min(max(F, low), high)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def master_force(F, v, v_next, T, margin, harvest, alpha, d_max, F_before, reach):
     """The master's passivity-controlled force for the next period, from its command F.
 
@@ -136,7 +137,7 @@ def master_force(F, v, v_next, T, margin, harvest, alpha, d_max, F_before, reach
                       F_before, reach)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def slave_correction(F, v_next, T, margin, sensitivity, F_before, reach):
     """(force, extra velocity correction, refused energy) of the slave's admittance-type
     controller; the refused energy is the predicted output it did not allow (`fit_output`).

@@ -32,6 +32,7 @@ import numpy as np
 from numba import njit
 
 from telepass.errors import ScenarioError
+from telepass.jit import JIT
 from telepass.ports import master_force, observe, predicted_velocity, slave_correction, split
 from telepass.tdpc import (
     actuator_energy,
@@ -99,31 +100,31 @@ class SiteState(NamedTuple):
     F_before: float = 0.0  # N, the force held over the period before the current one
 
 
-@njit(cache=True)
+@njit(**JIT)
 def initial_state(q0_measured):
     """At rest before the run, reading `q0_measured`."""
     return SiteState(q0_measured, 0.0, 0.0, 0.0, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                      0.0)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def at_rest(q0_measured):
     """The packet a site holds of the other before the first arrives: at rest, no energy."""
     return Packet(q0_measured, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def quantise(q, resolution):
     """An encoder reading: q rounded to the nearest multiple of `resolution` (0: exact)."""
     return resolution * np.round(q / resolution) if resolution > 0.0 else q
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def saturate(F, max_force):
     return max(-max_force, min(max_force, F))
 
 
-@njit(cache=True)
+@njit(**JIT)
 def sense(p, s, q, v, F, noise):
     """Phase 1: this site's packet from its true position, velocity and port force.
 
@@ -148,7 +149,7 @@ def sense(p, s, q, v, F, noise):
                   E_out - s.credit + s.refused)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def command(p, s, own, other):
     """Phase 2: (new state, command before its passivity controller, that controller's part).
 
@@ -248,7 +249,7 @@ def site_row(p: SiteParams) -> np.ndarray:
     return np.array(values)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def site_from_row(r):
     """The inverse of `site_row`, inside compiled code."""
     return SiteParams(r[0] != 0.0, r[1], r[2], r[3], r[4], r[5], r[6] != 0.0, r[7],

@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from telepass.errors import ScenarioError
+from telepass.jit import JIT
 from telepass.scenario import Scenario, Tdpc
 
 NEVER, ALWAYS, WHEN_NEGATIVE = 0, 1, 2
@@ -163,25 +164,25 @@ def dissipation_code(strategy: str) -> int:
     return _DISSIPATION_CODES[strategy]
 
 
-@njit(cache=True)
+@njit(**JIT)
 def actuator_energy(F_held: float, dq: float) -> float:
     """Energy exchanged between controller and device in one period, eq. (7): -F_a dq_a."""
     return -F_held * dq
 
 
-@njit(cache=True)
+@njit(**JIT)
 def kinetic_coenergy(M: float, v: float) -> float:
     """Kinetic co-energy of a device at one sample, eq. (11): M v^2 / 2."""
     return 0.5 * M * v * v
 
 
-@njit(cache=True)
+@njit(**JIT)
 def viscous_dissipation(B: float, dq: float, T: float) -> float:
     """Energy dissipated by viscous friction in one period, eq. (12): B dq^2 / T."""
     return B * dq * dq / T
 
 
-@njit(cache=True)
+@njit(**JIT)
 def balance_update(H, dH_m, dH_s, dK_m, dK_s, dR_m, dR_s, dynamics, diss_m, diss_s, scale):
     """The monitored balance after one period.
 
@@ -209,7 +210,7 @@ def balance_update(H, dH_m, dH_s, dK_m, dK_s, dR_m, dR_s, dynamics, diss_m, diss
     return H_new
 
 
-@njit(cache=True)
+@njit(**JIT)
 def modulated_damping(H: float, alpha: float, d_max: float) -> float:
     """Damping of the modulated damper, eq. (16): d = -alpha H if H < 0, else 0; at most d_max.
 
