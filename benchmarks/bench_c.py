@@ -30,7 +30,7 @@ import numpy as np
 import telepass
 from telepass.kernel import SIGNALS
 from telepass.loop import run_sites
-from telepass.metrics import RUN_FIELDS, SEGMENT_FIELDS, run_summary
+from telepass.metrics import RUN_FIELDS, SEGMENT_FIELDS, row_length, run_summary
 from telepass.setpoints import clear_caches
 from telepass.simulate import site_inputs
 from telepass.tdpc import resolve
@@ -104,11 +104,13 @@ def compare(binary: Path, repeat: int) -> None:
     sc = telepass.load_scenario("paper")
     print(f"paper scenario, preset extended, ideal channel, median of {repeat} rounds after "
           "a warm-up")
+    n_metrics = row_length(len(sc.environment.segments))
     for cached in (False, True):
         wrong = agreement(telepass.simulate(sc, "extended"), c_output(binary, 1, cached)[1:])
         table = "kept between runs" if cached else "computed in each run"
         print(f"  C (set-point table {table}) and telepass agree on the end state and all "
-              f"48 metrics of the row: {'yes' if not wrong else 'NO: ' + '; '.join(wrong)}")
+              f"{n_metrics} metrics of the row: "
+              f"{'yes' if not wrong else 'NO: ' + '; '.join(wrong)}")
     inputs = site_inputs(sc, resolve(sc.tdpc, "extended"))
     out = np.zeros((len(SIGNALS), sc.n_samples + 1))
 
