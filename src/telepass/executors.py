@@ -113,7 +113,10 @@ class DaskExecutor:
                     # heartbeat cut short by the closing scheduler) stays off the terminal; a
                     # chunk that fails still raises its error here, through its future
                     self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                                 processes=True, dashboard_address=None,
+                                                 # ":0", a free port: None does not turn
+                                                 # the dashboard off (dask/distributed#8136)
+                                                 # and warns when 8787 is taken
+                                                 processes=True, dashboard_address=":0",
                                                  host="127.0.0.1",
                                                  silence_logs=logging.CRITICAL)
                 self._client = Client(self._cluster)
