@@ -5,13 +5,17 @@
     telepass run --out DIR           target <= 3 s (a second run: compiled code cached on disk)
 
 Each command runs once as a warm-up (it fills numba's on-disk cache and the OS file cache),
-then `--repeat` times; the median (and min, max) wall time is printed.
+then `--repeat` times; the median (and min, max) wall time is printed, with the median CPU time
+of the command and the processes it waited for (user + system: what the wall time would be on
+one core) and the load average, since on a busy machine wall times grow with the load.
 Run: .venv/bin/python benchmarks/bench_latency.py [--repeat N]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -29,14 +33,21 @@ def telepass_command() -> list[str]:
     return [str(script)] if script.exists() else [sys.executable, "-m", "telepass"]
 
 
-def wall_times(cmd: list[str], repeat: int) -> list[float]:
+def _cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def wall_times(cmd: list[str], repeat: int) -> tuple[list[float], list[float]]:
+    """Wall and CPU times of `repeat` runs of `cmd`, after a warm-up."""
     subprocess.run(cmd, check=True, capture_output=True)  # warm-up
-    times = []
+    times, cpu = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        c0, t0 = _cpu(), time.perf_counter()
         subprocess.run(cmd, check=True, capture_output=True)
         times.append(time.perf_counter() - t0)
-    return times
+        cpu.append(_cpu() - c0)
+    return times, cpu
 
 
 def main() -> None:
@@ -53,11 +64,14 @@ def main() -> None:
         }
         print(f"median wall time of {args.repeat} runs after a warm-up ({' '.join(telepass)})")
         for name, cmd in commands.items():
-            times = wall_times(cmd, args.repeat)
+            times, cpu = wall_times(cmd, args.repeat)
             median = statistics.median(times)
             verdict = "ok" if median <= TARGETS[name] else "SLOW"
             print(f"  {name:28s} {median:6.2f} s  (min {min(times):.2f}, max {max(times):.2f}; "
-                  f"target <= {TARGETS[name]:g} s: {verdict})")
+                  f"cpu {statistics.median(cpu):.2f} s; target <= {TARGETS[name]:g} s: "
+                  f"{verdict})")
+    print(f"load average (1, 5, 15 min) after: {', '.join(f'{x:.2f}' for x in os.getloadavg())}"
+          f" on {os.cpu_count()} cores")
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 from contextlib import contextmanager
+from functools import partial
 from pathlib import Path
 from typing import Annotated
 
@@ -28,10 +29,10 @@ from typer.core import TyperGroup
 
 from telepass._version import __version__
 from telepass.errors import ScenarioError
-from telepass.jsontext import to_json
 from telepass.outdirs import default_out
-from telepass.outputs import OutputDir
-from telepass.provenance import describe, runs
+
+# Each command imports what it needs (numpy, pydantic, numba, scipy, matplotlib, dask) when it
+# runs, so that `telepass --help` and a mistyped option answer at once.
 
 
 class _Group(TyperGroup):
@@ -81,6 +82,17 @@ def _write_failed(directory: Path | None, exc: OSError | ScenarioError) -> typer
     return _fail(f"{directory}: cannot write output: {exc.strerror or exc}", 1)
 
 
+@contextmanager
+def _closed_on_error(resource):
+    """`resource.close()` if the block raises (a Drawing's helper is not left waiting)."""
+    try:
+        yield
+    except BaseException:
+        if resource is not None:
+            resource.close()
+        raise
+
+
 def _formats(formats: list[str] | None) -> tuple[str, ...]:
     chosen = tuple(formats or ["png"])
     for fmt in chosen:
@@ -119,7 +131,12 @@ def run(
 ) -> None:
     """Simulate a scenario: metrics.json, timeseries-<label>.csv, figure-<label>.png and,
     with several presets, figure-compare.png (the presets overlaid)."""
+    from telepass.figures import Drawing
+    from telepass.jsontext import to_json
     from telepass.loading import load_scenario
+    from telepass.outputs import OutputDir
+    from telepass.plots import plot_compare
+    from telepass.provenance import describe, runs
     from telepass.simulate import simulate
     from telepass.tdpc import resolve
 
@@ -133,21 +150,27 @@ def run(
             ["metrics.json", *(f"timeseries-{label}.csv" for label in labels),
              *(f"figure-{label}.{ext}" for label in labels for ext in formats),
              *(f"figure-compare.{ext}" for ext in formats if len(labels) > 1)])
-        results = {label: simulate(sc, p) for label, p in zip(labels, presets, strict=True)}
+        drawing = Drawing(["telepass.plots"])  # loads matplotlib while the runs are computed
+        with _closed_on_error(drawing):
+            results = {label: simulate(sc, p) for label, p in zip(labels, presets, strict=True)}
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
     metrics = describe({"runs": runs(results.values())}, sc, set_, _command(ctx))
     text = to_json(metrics)
-    try:
+    figures = {f"figure-compare.{ext}": partial(plot_compare, results)  # the slowest first
+               for ext in formats if len(results) > 1}
+    figures.update({f"figure-{label}.{ext}": result.plot
+                    for label, result in results.items() for ext in formats})
+
+    def write_series() -> None:  # while the figures are drawn
         for label, result in results.items():
             target.write(f"timeseries-{label}.csv", result.to_csv)
-            for ext in formats:
-                target.write(f"figure-{label}.{ext}", result.plot)
-        if len(results) > 1:
-            from telepass.plots import plot_compare
 
-            for ext in formats:
-                target.write(f"figure-compare.{ext}", lambda p: plot_compare(results, p))
+    try:
+        with drawing:
+            drawn = drawing.render(figures, meanwhile=write_series)
+        for name, data in drawn.items():
+            target.write(name, partial(Path.write_bytes, data=data))
         target.write_text("metrics.json", text)
         target.finish()
     except (OSError, ScenarioError) as exc:
@@ -233,7 +256,10 @@ def design(
 ) -> None:
     """Frequency-domain design: two-port passivity, absolute stability, bounded environment."""
     from telepass.analysis.design import design_report
+    from telepass.jsontext import to_json
     from telepass.loading import load_scenario
+    from telepass.outputs import OutputDir
+    from telepass.provenance import describe
 
     try:
         formats = _formats(fmt)
@@ -241,20 +267,31 @@ def design(
         names = [f"design-{kind}.{ext}" for kind in ("bound", "re-zin", "eta", "transparency")
                  for ext in formats]
         target = OutputDir(out, "design").claim(names) if out is not None else None
-        report = design_report(sc, ke_max, model)
+        drawing = None
+        if target is not None:
+            from telepass.figures import Drawing
+
+            drawing = Drawing(["telepass.design_plots"])  # while the report is computed
+        with _closed_on_error(drawing):
+            report = design_report(sc, ke_max, model)
     except ScenarioError as exc:
         raise _fail(str(exc), 2) from None
     if target is not None:
         from telepass.design_plots import plot_bound_map, plot_eta, plot_re_zin, plot_transparency
 
         ke = report["bounded_environment"]["ke_max"]
+        figures = {}
+        for ext in formats:  # the slowest first
+            figures[f"design-transparency.{ext}"] = partial(plot_transparency, sc, ke,
+                                                             model=model)
+            figures[f"design-bound.{ext}"] = partial(plot_bound_map, sc, report)
+            figures[f"design-re-zin.{ext}"] = partial(plot_re_zin, sc, ke, model=model)
+            figures[f"design-eta.{ext}"] = partial(plot_eta, sc, model=model)
         try:
-            for ext in formats:
-                target.write(f"design-bound.{ext}", lambda p: plot_bound_map(sc, report, p))
-                target.write(f"design-re-zin.{ext}", lambda p: plot_re_zin(sc, ke, p, model))
-                target.write(f"design-eta.{ext}", lambda p: plot_eta(sc, p, model))
-                target.write(f"design-transparency.{ext}",
-                             lambda p: plot_transparency(sc, ke, p, model))
+            with drawing:
+                drawn = drawing.render(figures)
+            for name, data in drawn.items():
+                target.write(name, partial(Path.write_bytes, data=data))
             target.finish()
         except (OSError, ScenarioError) as exc:
             raise _write_failed(out, exc) from None
@@ -425,7 +462,10 @@ def complementarity(
     from telepass.complementarity import summary_markdown
     from telepass.complementarity_plots import plot_energy, plot_map
     from telepass.executors import make_executor
+    from telepass.jsontext import to_json
     from telepass.loading import load_scenario
+    from telepass.outputs import OutputDir
+    from telepass.provenance import describe
 
     directory = out
     try:

@@ -9,7 +9,15 @@ files are byte-identical on rerun (no dates in SVG/PDF, fixed SVG id salt).
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
+import sys
+import tempfile
 import textwrap
+import threading
+import warnings
+from collections.abc import Callable, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -80,3 +88,182 @@ def title(fig: Figure, text: str, fontsize: float = 10) -> None:
     scenario's name) is a dollar sign, not mathtext."""
     chars = int(fig.get_figwidth() * 72 / (0.6 * fontsize))
     fig.suptitle("\n".join(textwrap.wrap(text, chars)), fontsize=fontsize, parse_math=False)
+
+
+
+# Figure files drawn in other processes.
+#
+# Drawing a figure is mostly Python (layout, ticks, text), so threads would not overlap it.
+# Where processes fork (Linux) and there is more than one core, `Drawing` forks a helper at
+# once, which loads matplotlib and the plotting modules while the command computes what its
+# figures show; given the jobs, it forks one more process, and the two take the jobs in turn.
+# Each job writes its file to a private temporary path; the bytes come back, with the warnings
+# the job raised, and the command writes them atomically into its output directory. The bytes
+# are the same whichever process drew them. The helpers ignore SIGINT: Ctrl-C is the command's
+# to report, and it ends them (as any exit of the command does).
+
+Job = Callable[[Path], object]  # writes one figure file at the path it is given (picklable)
+Drawn = tuple[bytes, list[tuple[str, type[Warning], str, int]]]  # a file, its warnings
+_PRELOAD = ("matplotlib.figure", "matplotlib.backends.backend_agg", "matplotlib.mathtext")
+
+
+class Drawing:
+    """Figure files of one command: `render` them, with a helper process forked when the
+    `Drawing` is made (it loads matplotlib and `preload` meanwhile) or, where processes do not
+    fork, there is one core or this process runs threads, one after the other here."""
+
+    def __init__(self, preload: Sequence[str] = ()):
+        self._conn = self._process = None
+        if (not sys.platform.startswith("linux") or _cores() < 2
+                or threading.active_count() > 1):
+            return
+        import multiprocessing
+
+        context = multiprocessing.get_context("fork")
+        self._conn, theirs = context.Pipe()
+        self._process = context.Process(target=_serve, args=(theirs, (*_PRELOAD, *preload)),
+                                        name="telepass-figures", daemon=True)
+        try:
+            self._process.start()
+        except OSError:
+            self.close()
+        finally:
+            theirs.close()
+
+    def render(self, jobs: Mapping[str, Job], meanwhile: Callable[[], object] | None = None
+               ) -> dict[str, bytes]:
+        """The bytes of each file `name` that `jobs[name](path)` writes, by name in the order
+        of `jobs`; `meanwhile()` runs here while the helpers draw. The slowest jobs first:
+        they are taken in order."""
+        items = list(jobs.items())
+        drawn: list[Drawn | BaseException] | None = None
+        if self._conn is not None and len(items) > 1:
+            # sent from a thread: the helper may still be loading, and a large message waits
+            sending = threading.Thread(target=self._send, args=(items,), daemon=True)
+            sending.start()
+            try:
+                if meanwhile is not None:
+                    meanwhile()
+            finally:
+                sending.join()
+            meanwhile = None
+            try:
+                drawn = self._conn.recv()
+            except (EOFError, OSError):  # the helper died: draw here
+                drawn = None
+            self.close(finished=drawn is not None)
+        elif meanwhile is not None:
+            meanwhile()
+        if drawn is None:
+            drawn = [_draw(item) for item in items]
+        files = {}
+        for (name, _), result in zip(items, drawn, strict=True):
+            if isinstance(result, BaseException):
+                raise result
+            data, caught = result
+            for message, category, filename, lineno in caught:
+                warnings.warn_explicit(message, category, filename, lineno)
+            files[name] = data
+        return files
+
+    def _send(self, items: list[tuple[str, Job]]) -> None:
+        with contextlib.suppress(OSError):  # the helper died: `recv` finds out
+            self._conn.send(items)
+
+    def close(self, finished: bool = False) -> None:
+        """Stop the helper (`finished`: it has sent what it drew and ends by itself)."""
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+        if self._process is not None:
+            if finished:
+                self._process.join(timeout=1.0)
+            if self._process.is_alive():
+                self._process.terminate()
+                self._process.join()
+            self._process = None
+
+    def __enter__(self) -> Drawing:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def _draw(item: tuple[str, Job]) -> Drawn:
+    """One job's file, and the warnings it raised (shown by the command, not the helper)."""
+    name, job = item
+    with (tempfile.TemporaryDirectory(prefix="telepass-figure-") as tmp,
+          warnings.catch_warnings(record=True) as caught):
+        path = Path(tmp) / name
+        job(path)
+        data = path.read_bytes()
+    return data, [(str(w.message), w.category, w.filename, w.lineno) for w in caught]
+
+
+def _serve(conn, modules: Sequence[str]) -> None:
+    """The helper: load `modules` and matplotlib's mathtext parser, wait for the jobs, draw
+    them in two processes (this one and one forked from it) and send back what they drew."""
+    import importlib
+    import multiprocessing
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for module in modules:
+        importlib.import_module(module)
+    from matplotlib.mathtext import MathTextParser
+
+    MathTextParser("path").parse("$q_m\\omega^{x}$")  # its grammar, built once for both
+    try:
+        items = conn.recv()
+    except EOFError:  # the command needs no figures after all
+        return
+    queue, fill = os.pipe()  # job numbers, two bytes each: each process reads the next
+    os.write(fill, b"".join(i.to_bytes(2, "big") for i in range(len(items))))
+    os.close(fill)
+    theirs, ours = multiprocessing.Pipe(duplex=False)
+    pid = os.fork()
+    if pid == 0:
+        try:
+            theirs.close()
+            ours.send(_take(queue, items))
+        finally:
+            os._exit(0)
+    ours.close()  # so that the other process's end is seen
+    signal.signal(signal.SIGTERM, lambda *_: _stop(pid))
+    drawn = _take(queue, items)
+    try:
+        drawn.update(theirs.recv())
+    except EOFError:  # the other process died: draw what it took here
+        pass
+    os.waitpid(pid, 0)
+    conn.send([drawn[i] if i in drawn else _drawn_or_error(items[i]) for i in range(len(items))])
+
+
+def _stop(pid: int) -> None:
+    """The helper, told to stop: the process it forked too."""
+    with contextlib.suppress(OSError):
+        os.kill(pid, signal.SIGKILL)
+    os._exit(1)
+
+
+def _take(queue: int, items: list[tuple[str, Job]]) -> dict[int, Drawn | BaseException]:
+    """Draw the jobs whose numbers this process reads from `queue`, until it is empty."""
+    drawn = {}
+    while number := os.read(queue, 2):
+        i = int.from_bytes(number, "big")
+        drawn[i] = _drawn_or_error(items[i])
+    return drawn
+
+
+def _drawn_or_error(item: tuple[str, Job]) -> Drawn | BaseException:
+    try:
+        return _draw(item)
+    except Exception as exc:  # raised by the command, as if it had drawn the figure itself
+        return exc
