@@ -121,8 +121,10 @@ class Drawing:
 
         context = multiprocessing.get_context("fork")
         self._conn, theirs = context.Pipe()
-        self._process = context.Process(target=_serve, args=(theirs, (*_PRELOAD, *preload)),
-                                        name="telepass-figures", daemon=True)
+        self._sent = False
+        self._process = context.Process(
+            target=_serve, args=(theirs, self._conn, (*_PRELOAD, *preload)),
+            name="telepass-figures", daemon=True)
         try:
             self._process.start()
         except OSError:
@@ -137,7 +139,7 @@ class Drawing:
         they are taken in order."""
         items = list(jobs.items())
         drawn: list[Drawn | BaseException] | None = None
-        if self._conn is not None and len(items) > 1:
+        if self._conn is not None and items:
             # sent from a thread: the helper may still be loading, and a large message waits
             sending = threading.Thread(target=self._send, args=(items,), daemon=True)
             sending.start()
@@ -148,7 +150,7 @@ class Drawing:
                 sending.join()
             meanwhile = None
             try:
-                drawn = self._conn.recv()
+                drawn = self._conn.recv() if self._sent else None
             except (EOFError, OSError):  # the helper died: draw here
                 drawn = None
             self.close(finished=drawn is not None)
@@ -167,8 +169,11 @@ class Drawing:
         return files
 
     def _send(self, items: list[tuple[str, Job]]) -> None:
-        with contextlib.suppress(OSError):  # the helper died: `recv` finds out
+        try:
             self._conn.send(items)
+            self._sent = True
+        except Exception:  # the helper died, or a job does not pickle: they are drawn here
+            self._sent = False
 
     def close(self, finished: bool = False) -> None:
         """Stop the helper (`finished`: it has sent what it drew and ends by itself)."""
@@ -208,13 +213,15 @@ def _draw(item: tuple[str, Job]) -> Drawn:
     return data, [(str(w.message), w.category, w.filename, w.lineno) for w in caught]
 
 
-def _serve(conn, modules: Sequence[str]) -> None:
+def _serve(conn, command_end, modules: Sequence[str]) -> None:
     """The helper: load `modules` and matplotlib's mathtext parser, wait for the jobs, draw
-    them in two processes (this one and one forked from it) and send back what they drew."""
+    them in two processes (this one and one forked from it) and send back what they drew.
+    (`command_end`, the command's end of `conn`, is closed here: the command's exit is EOF.)"""
     import importlib
     import multiprocessing
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    command_end.close()
     for module in modules:
         importlib.import_module(module)
     from matplotlib.mathtext import MathTextParser
@@ -243,7 +250,9 @@ def _serve(conn, modules: Sequence[str]) -> None:
     except EOFError:  # the other process died: draw what it took here
         pass
     os.waitpid(pid, 0)
-    conn.send([drawn[i] if i in drawn else _drawn_or_error(items[i]) for i in range(len(items))])
+    with contextlib.suppress(OSError):  # the command is gone
+        conn.send([drawn[i] if i in drawn else _drawn_or_error(items[i])
+                   for i in range(len(items))])
 
 
 def _stop(pid: int) -> None:

@@ -65,3 +65,9 @@ def test_closing_before_render_stops_the_helper_at_once():
     drawing.close()
     assert process is None or not process.is_alive()
     assert drawing.render({"a.png": partial(_line, 3)})["a.png"].startswith(b"\x89PNG")
+
+
+def test_a_job_that_does_not_pickle_is_drawn_here():
+    with Drawing() as drawing:
+        drawn = drawing.render({"a.png": lambda p: _line(3, p), "b.svg": partial(_line, 3)})
+    assert drawn["a.png"] == figures._draw(("a.png", partial(_line, 3)))[0]
