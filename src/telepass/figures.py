@@ -217,11 +217,13 @@ def _serve(conn, command_end, modules: Sequence[str]) -> None:
     """The helper: load `modules` and matplotlib's mathtext parser, wait for the jobs, draw
     them in two processes (this one and one forked from it) and send back what they drew.
     (`command_end`, the command's end of `conn`, is closed here: the command's exit is EOF.)"""
+    import gc
     import importlib
     import multiprocessing
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     command_end.close()
+    gc.freeze()  # what the command loaded is never collected here: its pages stay shared
     for module in modules:
         importlib.import_module(module)
     from matplotlib.mathtext import MathTextParser
@@ -235,6 +237,7 @@ def _serve(conn, command_end, modules: Sequence[str]) -> None:
     os.write(fill, b"".join(i.to_bytes(2, "big") for i in range(len(items))))
     os.close(fill)
     theirs, ours = multiprocessing.Pipe(duplex=False)
+    gc.freeze()
     pid = os.fork()
     if pid == 0:
         try:
