@@ -38,12 +38,12 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
+from telepass.delays import to_samples
 from telepass.jit import JIT
 from telepass.scenario import ChannelDirection as Direction
 from telepass.scenario import Scenario
 
 PARETO_SHAPE = 3.0
-_ROUNDING_SLACK = 1e-9  # samples
 
 
 @dataclass(frozen=True)
@@ -58,10 +58,6 @@ class Arrivals:
     max_delay: float  # s, the same
     reordered: int  # delivered packets that arrived after a packet sent later (RFC 4737)
 
-
-def to_samples(seconds: np.ndarray | float, sample_rate: float) -> np.ndarray:
-    """Whole samples, nearest with halves up (see the module docstring)."""
-    return np.floor(np.asarray(seconds) * sample_rate + 0.5 + _ROUNDING_SLACK).astype(np.int64)
 
 
 def _jitter(rng: np.random.Generator, d: Direction, n: int) -> np.ndarray:

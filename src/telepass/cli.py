@@ -185,16 +185,31 @@ def _number(value: float | None, fmt: str) -> str:
     return "-" if value is None else format(value, fmt)
 
 
+def _delayed(m: dict) -> bool:
+    """A run whose channel is not the ideal one, or whose TDPC balances each port."""
+    return m.get("tdpc_options", {}).get("balance") == "per-port" or any(
+        d["mean_delay"] or d["lost"] for d in m["channel"].values())
+
+
 def _print_runs(name: str, runs: dict[str, dict], directory: Path) -> None:
     table = Table(title=Text(f"telepass run: {name}"), box=box.SIMPLE,
                   caption="per segment (a / b): contact verdict (rebounds), and in free space "
                           "the RMS error of the force felt against lam*F_e and the damper's "
                           "share of that force")
-    for column in ("run", "contact", "force error [N]", "damper share", "damper [J]",
-                   "H min..max [J]", "diverged"):
+    ports = any(_delayed(m) for m in runs.values())  # the per-port observers matter
+    columns = ["run", "contact", "force error [N]", "damper share", "damper [J]",
+               "H min..max [J]", *(["port margin min [J]", "unpaid [J]"] if ports else []),
+               "diverged"]
+    if ports:
+        table.caption += ("; each port's observer: its smallest margin, and the output energy "
+                          "its margin did not cover")
+    for column in columns:
         table.add_column(column, no_wrap=True, justify="left" if column == "run" else "right")
     for preset, m in runs.items():
         segs = m["segments"]
+        observers = [_number(m["passivity_margin_min"], ".3g"),
+                     _number(m["unpaid_energy"]["master"] + m["unpaid_energy"]["slave"], ".2g")
+                     ] if ports else []
         table.add_row(
             Text(preset),
             " / ".join(s["verdict"] + (f" ({s['rebounds']})" if s["rebounds"] else "")
@@ -203,6 +218,7 @@ def _print_runs(name: str, runs: dict[str, dict], directory: Path) -> None:
             " / ".join(_number(s["free"]["damper_share"], ".1%") for s in segs),
             _number(m["damper_energy"], ".4f"),
             f"{_number(m['energy_balance_min'], '.3f')}..{_number(m['energy_balance_max'], '.3f')}",
+            *observers,
             f"yes, at {m['diverged_at']:.3f} s" if m["diverged"] else "no",
         )
     console = _console()
@@ -301,6 +317,15 @@ def design(
     _print_design(sc.name, report, out)
 
 
+def _channel_line(channel: dict | None) -> list[str]:
+    """The delays the model used, when there are any (`design --json`'s `channel`)."""
+    if not channel or not any(channel[d]["modelled_delay"] for d in ("forward", "backward")):
+        return []
+    ms = {d: channel[d]["modelled_delay"] * 1e3 for d in ("forward", "backward")}
+    return [f"  channel delays modelled: {ms['forward']:g} ms forward, {ms['backward']:g} ms "
+            "backward (the constant part; jitter and loss are not in the model)"]
+
+
 def _print_design(name: str, r: dict, out: Path | None) -> None:
     be, ab = r["bounded_environment"], r["absolute_stability"]
     guaranteed = be["guaranteed_ke_max"]
@@ -308,6 +333,7 @@ def _print_design(name: str, r: dict, out: Path | None) -> None:
     bep_max = "unbounded" if be["mu_lambda_max"] is None else f"{be['mu_lambda_max']:.4f}"
     lines = [
         f"telepass design: {name}   (mu*lam = {r['mu_lambda']:.4g}, {r['model']} model)",
+        *_channel_line(r.get("channel")),
         f"  two-port passive (Raisbeck):        {'yes' if r['two_port_passive'] else 'no'}",
         f"  absolutely stable (Llewellyn):      {'yes' if ab['stable'] else 'no'}"
         f"   largest mu*lam {as_max}",
@@ -319,9 +345,11 @@ def _print_design(name: str, r: dict, out: Path | None) -> None:
     if "bounded_operator" in r:
         bo, bi = r["bounded_operator"], r["bounded_impedance_stability"]
         need = bo["min_operator_damping"]
+        bo_max = bo.get("mu_lambda_max")
         lines.append(f"  Bounded Operator, human b_h = {bo['human_damping']:g} Ns/m: "
                      f"{'passive' if bo['passive'] else 'not passive'}   needs b_h >= "
-                     + ("(none passes)" if need is None else f"{need:.4g} Ns/m"))
+                     + ("(none passes)" if need is None else f"{need:.4g} Ns/m")
+                     + ("" if bo_max is None else f"   largest mu*lam {bo_max:.4f}"))
         bi_max = "none" if bi["mu_lambda_max"] is None else f"{bi['mu_lambda_max']:.4f}"
         lines.append(f"  bounded-impedance AS (b_h >= {bi['human_damping']:g}): "
                      f"{'yes' if bi['stable'] else 'no'}   largest mu*lam {bi_max}")

@@ -71,7 +71,7 @@ def segment_verdicts(metrics: dict) -> str:
 def default_press_gap(scenario: Scenario) -> float:
     """GAP_PERIODS periods of the slave's position loop, 2 pi sqrt(M_s / K), in seconds
     (FALLBACK_GAP when the controller gives the slave no position stiffness)."""
-    from telepass.controllers import gain_matrix
+    from telepass.gains import gain_matrix
 
     stiffness = -gain_matrix(scenario.controller)[1, 1]  # -dF_s/dq_s
     if stiffness <= 0.0:

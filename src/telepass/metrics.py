@@ -110,8 +110,8 @@ def press_capacity(n_samples: int) -> int:
 def summary_parameters(scenario: Scenario) -> np.ndarray:
     """(sample_rate, q_w, mu, lam, D, *`telepass.contact.contact_parameters`) of a scenario;
     q_w = -inf without a wall (`Environment.has_wall`): then nothing is ever in contact;
-    D: the forward channel's constant delay in samples (`telepass.channel.to_samples`)."""
-    from telepass.channel import to_samples
+    D: the forward channel's constant delay in samples (`telepass.delays.to_samples`)."""
+    from telepass.delays import to_samples
 
     c, env = scenario.controller, scenario.environment
     q_w = env.wall_position if env.has_wall else -math.inf

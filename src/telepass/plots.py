@@ -83,16 +83,31 @@ def _positions(ax, result: Result) -> None:
 def _forces(ax, result: Result) -> None:
     ax.plot(result.t, result.F_m, label="$F_m$ to the user")
     ax.plot(result.t, result.F_e, label="$F_e$ environment")
+    if result.tdpc.per_port:  # its controller cuts the force: show what the master applies
+        ax.plot(result.t, result.F_m + result.F_pas, color="C0", lw=0.8, ls="--",
+                label="$F_m + F_{pas}$ applied")
     ax.set(ylabel="force [N]", title="forces")
 
 
 def _balance(ax, result: Result) -> None:
-    ax.plot(result.t, result.H, color="C2", label="$H$ monitored balance")
+    if result.tdpc.per_port:  # each port's observer (telepass.ports), and the harvest balance
+        ax.plot(result.t, result.margin_m, color="C0", label="margin, master port")
+        ax.plot(result.t, result.margin_s, color="C1", label="margin, slave port")
+        ax.plot(result.t, result.H, color="C2", lw=0.8, label="$H$ harvest balance (master)")
+        title = "observer margins: energy received + credits - energy put out"
+    else:
+        ax.plot(result.t, result.H, color="C2", label="$H$ monitored balance")
+        title = "monitored energy balance"
     ax.axhline(0.0, color="k", lw=0.8)
-    ax.set(ylabel="energy [J]", title="monitored energy balance")
+    ax.set(ylabel="energy [J]", title=title)
 
 
 def _damper(ax, result: Result) -> None:
+    if result.tdpc.per_port:
+        ax.plot(result.t, result.F_pas, color="C3", label="$F_{pas}$ master controller")
+        ax.plot(result.t, result.F_pas_s, color="C4", label="slave controller")
+        ax.set(ylabel="force [N]", title="passivity controllers' change of each force")
+        return
     ax.plot(result.t, result.F_pas, color="C3", label="$F_{pas}$ modulated damper (master)")
     if result.tdpc.damper_location == "both":
         ax.plot(result.t, result.F_pas_s, color="C4", label="modulated damper (slave)")

@@ -204,7 +204,7 @@ def command(p, s, own, other):
 
 def site_parameters(scenario, options) -> tuple[SiteParams, SiteParams]:
     """The master's and the slave's `SiteParams` of a scenario run with TDPC `options`."""
-    from telepass.controllers import gain_matrix
+    from telepass.gains import gain_matrix
     from telepass.tdpc import dissipation_code, energy_scale, max_damping
 
     G = gain_matrix(scenario.controller)

@@ -12,7 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from telepass.channel import Direction, arrivals, to_samples
+from telepass.channel import Direction, arrivals
+from telepass.delays import to_samples
 
 RATE = 1000.0
 

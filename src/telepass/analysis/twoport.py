@@ -13,7 +13,7 @@ other site's newest received packet, so the terms of the master's command on the
 measurements (q_s, v_s, F_e) carry the backward delay and those of the slave's command on the
 master's (q_m, v_m, F_h) the forward delay: e^{-s tau} in the continuous model (tau the constant
 delay in seconds), z^-D = e^{-s D T} in the sampled one (D the delay in whole samples,
-`telepass.channel.to_samples`, as the kernel rounds it). This is Lawrence's (1993) C1..C4
+`telepass.delays.to_samples`, as the kernel rounds it). This is Lawrence's (1993) C1..C4
 channel blocks times e^{-sT_f} / e^{-sT_b} (research notes D.1, level 1 of C.3). Jitter and
 loss are not time-invariant: the model takes the constant part of the delay only.
 
@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from telepass.channel import to_samples
-from telepass.controllers import gain_matrix
+from telepass.delays import to_samples
+from telepass.gains import gain_matrix
 from telepass.scenario import Controller, Device, Scenario
 
 MODELS = ("continuous", "sampled")
@@ -66,7 +66,7 @@ class Chain:
            sample_rate: float = 1000.0, velocity: str = "backward-difference",
            delays: tuple[float, float] = (0.0, 0.0)) -> Chain:
         """`delays`: the constant (forward, backward) channel delays in seconds; the sampled
-        model rounds them to whole samples as the kernel does (`telepass.channel.to_samples`)."""
+        model rounds them to whole samples as the kernel does (`telepass.delays.to_samples`)."""
         if model not in MODELS:
             raise ValueError(f"unknown model {model!r} (one of {', '.join(MODELS)})")
         T = 1.0 / sample_rate if model == "sampled" else 0.0
