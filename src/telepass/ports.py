@@ -20,7 +20,11 @@ site), minus what it has put out:
 
 with s = lam/mu under energy scaling (eq. 15, energies compared in master units), else 1.
 W_m >= 0 and W_s >= 0 at every sample imply E_out_m + s E_out_s <= E_in_m + s E_in_s + credits:
-the controller and the channel together generate nothing, whatever the delays.
+the controller and the channel together generate nothing, whatever the delays, in master units
+(with energy scaling the slave's energies are weighed by s, as in eq. 15: physically the slave
+may put out 1/s times what the master took in), and with respect to the encoder readings (a
+quantised encoder books F dq_measured, off the plant's work by up to resolution/2 per change of
+force).
 
 At both actuators the controller outputs a force (impedance causality), so both passivity
 controllers decide a force for the next period; they do it before that period's energy can be
@@ -38,15 +42,16 @@ measured, on the prediction dq ~ v T (v the site's velocity estimate):
   nominal correction c = -K_d delta pulls the reference back to the received master position,
   inside the passivated flow (Fjakob's TDPA, research note A.2/A.3).
 
-Below |v| = VELOCITY_GUARD a controller does not act. What it could not pay (the guard and the
-prediction error dq != v T) is reported, not hidden: `unpaid` adds, each
-period, the part of the output energy that the margin did not cover when it was booked:
+What a controller could not pay (the error of its prediction, e.g. when the operator or the
+wall changes the force on the device within a period) is reported, not hidden: `unpaid` adds,
+each period, the part of the output energy that the margin did not cover when it was booked:
 
     U(k) = U(k-1) + out(k)                      if W_before(k) <= 0
     U(k) = U(k-1) + max(out(k) - W_before(k), 0) otherwise,   W_before = W(k) + out(k)
 
-so that W(k) >= -U(k) at every sample (by induction: received energy and credits only grow),
-a property the tests check on random channels.
+so that W(k) >= -U(k) at every sample (by induction: received energy and credits only grow).
+The tests check what that rests on against quantities the observers do not compute: the work
+the plant integrated for each actuator, and the packets a constant delay delivers.
 """
 
 from __future__ import annotations
@@ -57,8 +62,6 @@ from numba import njit
 
 from telepass.jit import JIT
 from telepass.tdpc import ALWAYS, WHEN_NEGATIVE, modulated_damping
-
-VELOCITY_GUARD = 1e-6  # m/s: below this a passivity controller does not act
 
 
 @njit(**JIT, inline="always")
@@ -108,20 +111,23 @@ def fit_output(F, v_next, T, margin, F_before, reach):
 
         v(k) + (v(k) - v(k-1)) + (F' - F_{k-2}) T / (2 M) = v_next + reach (F' - F_before),
 
-    `v_next` = 2 v(k) - v(k-1), `F_before` = F_{k-2}, `reach` = T / (2 M) (M from the site's
+    `v_next` = 2 v(k) - v(k-1), `F_before` = F_{k-2}, `reach` = T / (2 M) > 0 (M from the site's
     device model). The predicted output g(F') = F' (v_next + reach (F' - F_before)) T is convex
-    in F' with g(0) = 0, so the forces that fit form an interval around 0, and the answer is F
-    clipped to it. Without a mass (reach = 0) g is linear; below the velocity guard it then
-    does not act.
+    in F' with g(0) = 0, so the forces that fit form an interval around 0, between the roots of
+    reach F'^2 + b F' - allowed = 0, and the answer is F clipped to it. Each root is taken in
+    the form without cancellation (their product is -allowed / reach).
     """
     allowed = max(margin, 0.0) / T
     b = v_next - reach * F_before
     if F * (b + reach * F) <= allowed:
         return F
-    if reach == 0.0:
-        return F if abs(v_next) <= VELOCITY_GUARD else allowed / v_next
     root = math.sqrt(b * b + 4.0 * reach * allowed)
-    low, high = (-b - root) / (2.0 * reach), (-b + root) / (2.0 * reach)
+    if b >= 0.0:
+        low = (-b - root) / (2.0 * reach)
+        high = 2.0 * allowed / (b + root) if b + root > 0.0 else 0.0
+    else:
+        high = (-b + root) / (2.0 * reach)
+        low = -2.0 * allowed / (root - b)
     return min(max(F, low), high)
 
 

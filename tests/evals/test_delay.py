@@ -43,11 +43,16 @@ def test_the_per_port_presets_keep_the_chain_passive_at_every_delay(controller, 
         assert not r.diverged, delay
         unpaid = m["unpaid_energy"]["master"] + m["unpaid_energy"]["slave"]
         # what the controllers could not pay stays below 1 mJ over the 15 s run (P-F at most
-        # 2.4e-5 J, P-P 3.5e-4 J on this commit), against joules without TDPC
+        # 2.5e-5 J, P-P 3.4e-4 J on this commit: the README's sweep), against joules without
+        # TDPC
         assert unpaid < 1e-3, (delay, unpaid)
         assert m["passivity_margin_min"] > -1e-3, delay
         if preset == "delayed":
             assert not UNSTABLE & set(_verdicts(r)), (delay, _verdicts(r))
+        elif controller == "position-force":
+            # the friction credits pay for the slave's motion: it presses both walls at every
+            # delay, and its presses settle (stable, or decaying rebounds)
+            assert set(_verdicts(r)) <= {"stable", "decaying"}, (delay, _verdicts(r))
 
 
 def test_negative_control_the_papers_single_balance_is_not_enough_under_delay():

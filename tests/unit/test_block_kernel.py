@@ -95,3 +95,19 @@ def test_energy_of_skipped_packets_still_reaches_the_balance():
     assert held == Packet(0.2, 0.0, 0.0, 110.0, 220.0, 330.0, 111.0, 0.7)  # accumulated: as sent
     # held again: no new increments, the same accumulated energies
     assert _held(packets, 2, 2, initial) == Packet(0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 111.0, 0.7)
+
+
+def test_a_late_table_that_goes_back_never_lowers_the_energy_a_site_holds():
+    # a replayed (recorded) table may hand a site an older packet than the one it holds: the
+    # observer keeps the largest E_in received. `delayed`: E_in received = margin + E_out.
+    sc = telepass.load_scenario("paper", ["duration=3", "environment.segments.1.start=1.5",
+                                          "channel.delay=0.02"])
+    inputs = list(site_inputs(sc, resolve(sc.tdpc, "delayed")))
+    backward = np.array(inputs[10])
+    backward[1000::7] -= 15  # every 7th sample from 1 s on, a packet 15 samples older
+    inputs[10] = backward
+    out = np.zeros((len(SIGNALS), sc.n_samples + 1))
+    run_sites(*inputs, out)
+    held = out[SIGNALS.index("margin_m")] + out[SIGNALS.index("E_out_m")]
+    assert np.all(np.diff(held) >= -1e-15)
+    assert held[-1] > 0.0  # energy did arrive

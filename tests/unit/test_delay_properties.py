@@ -41,6 +41,10 @@ def test_each_margin_stays_above_minus_what_was_left_unpaid_and_nothing_diverges
     assert not r.diverged
     assert (r.margin_m >= -r.unpaid_m - 1e-9).all()
     assert (r.margin_s >= -r.unpaid_s - 1e-9).all()
+    # what the controllers could not pay stays small whatever the channel (at most 0.55 mJ
+    # over 300 random channels of this 9 s run on this commit, /tmp/unpaid_scan.py in the
+    # closing note), against joules without TDPC
+    assert r.unpaid_m[-1] + r.unpaid_s[-1] < 1e-3
     for port in ("m", "s"):  # monotone, and unpaid energy is output energy
         E_in, E_out, unpaid = (getattr(r, f"{name}_{port}") for name in ("E_in", "E_out",
                                                                           "unpaid"))
@@ -49,16 +53,25 @@ def test_each_margin_stays_above_minus_what_was_left_unpaid_and_nothing_diverges
 
 
 @given(overrides=channels())
-def test_the_channel_never_delivers_more_energy_than_was_put_into_it(overrides):
-    # `delayed`: no credits, no scaling, so margin = E_in received - E_out: what a site holds of
-    # the other's input energy is never more than the other has put in by then
+def test_the_two_ports_together_put_out_no_more_work_than_they_were_given(overrides):
+    # `delayed` (no credits, no scaling): both margins >= -unpaid imply that the work the
+    # plant integrated for the two actuators, W_m + W_s (done on the devices), never exceeds
+    # the unpaid energy: the plant's work is computed apart from the observers, so a channel
+    # that delivered energy too early or twice, or a wrong booking, shows here
     r = _run(overrides, "delayed")
-    held_by_master = r.margin_m + r.E_out_m
-    held_by_slave = r.margin_s + r.E_out_s
-    assert (held_by_master <= r.E_in_s + 1e-12 * (1 + r.E_in_s)).all()
-    assert (held_by_slave <= r.E_in_m + 1e-12 * (1 + r.E_in_m)).all()
-    # so the two ports together put out no more than was put in, less what was left unpaid
-    assert (r.E_out_m + r.E_out_s <= r.E_in_m + r.E_in_s + r.unpaid_m + r.unpaid_s + 1e-9).all()
+    work = r.W_m + r.W_s
+    assert (work <= r.unpaid_m + r.unpaid_s + 1e-9 * (1.0 + np.abs(work))).all()
+
+
+@given(delay=st.integers(0, 300), controller=st.sampled_from(["position-force",
+                                                              "position-position"]))
+def test_a_constant_delay_delivers_the_energy_sent_delay_samples_before(delay, controller):
+    # `delayed`: margin = E_in received - E_out, so E_in received = margin + E_out, which must
+    # be the other site's E_in of `delay` samples before (0 before its first packet arrives)
+    r = _run({"channel.delay": delay / 1000, "controller.type": controller}, "delayed")
+    for held, sent in ((r.margin_m + r.E_out_m, r.E_in_s), (r.margin_s + r.E_out_s, r.E_in_m)):
+        expected = np.concatenate([np.zeros(delay), sent[:len(sent) - delay]])
+        np.testing.assert_allclose(held, expected, rtol=1e-12, atol=1e-15)
 
 
 @given(overrides=channels(), preset=st.sampled_from(["none", "standard", "delayed"]))

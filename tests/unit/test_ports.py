@@ -4,7 +4,6 @@ import pytest
 
 import telepass
 from telepass.ports import (
-    VELOCITY_GUARD,
     fit_output,
     master_force,
     observe,
@@ -50,15 +49,6 @@ def test_the_predicted_velocity_extrapolates_two_backward_differences():
     assert predicted_velocity(0.3, 0.1) == pytest.approx(0.5)  # 0.3 + (0.3 - 0.1)
 
 
-def test_a_force_is_cut_to_what_the_margin_allows_without_a_mass():
-    # reach 0: the output predicted for F' is F' v T. F = 2 N at 0.1 m/s, T = 1 ms: 2e-4 J;
-    # a margin of 5e-5 J allows 5e-5 / (0.1 * 1e-3) = 0.5 N
-    assert fit_output(2.0, 0.1, 1e-3, 5e-5, 2.0, 0.0) == pytest.approx(0.5)
-    assert fit_output(2.0, 0.1, 1e-3, -1.0, 2.0, 0.0) == 0.0  # a deficit allows nothing
-    assert fit_output(-2.0, 0.1, 1e-3, 0.0, 2.0, 0.0) == -2.0  # against the motion: kept
-    assert fit_output(2.0, 0.5 * VELOCITY_GUARD, 1e-3, 0.0, 2.0, 0.0) == 2.0  # the guard
-
-
 def test_the_prediction_counts_what_the_force_change_does_to_the_mass():
     # reach = T / (2 M) = 1e-3 (M = 0.5 kg, T = 1 ms). From rest under no force (v_next = 0,
     # F_before = 0) a 2 N push would move the mass its way: g = 2 (0 + 1e-3 * 2) > 0, and with
@@ -71,28 +61,40 @@ def test_the_prediction_counts_what_the_force_change_does_to_the_mass():
     F = fit_output(10.0, 0.1, 1e-3, 2e-4, 10.0, 1e-3)
     assert F == pytest.approx((-0.09 + 0.0089**0.5) / 0.002)  # 2.1699 N
     assert F * (0.09 + 1e-3 * F) * 1e-3 == pytest.approx(2e-4)  # exactly the margin
+    # the other way (v_next = -0.1 m/s, F_before = 10 N, b = -0.11): -10 N would put
+    # 10 (0.11 + 0.01) 1e-3 = 1.2e-3 J out; the root of 1e-3 F^2 - 0.11 F - 0.2 = 0 on its side
+    # is (0.11 - sqrt(0.0129)) / 0.002 = -1.7889 N
+    F = fit_output(-10.0, -0.1, 1e-3, 2e-4, 10.0, 1e-3)
+    assert F == pytest.approx((0.11 - 0.0129**0.5) / 0.002)
+    assert F * (-0.11 + 1e-3 * F) * 1e-3 == pytest.approx(2e-4)
+    # a deficit allows nothing, whichever way: the force goes to 0 or to where it brakes
+    assert fit_output(5.0, 0.1, 1e-3, -1.0, 0.0, 1e-3) == 0.0
 
 
 def test_the_master_harvests_by_eq16_then_fits_its_output():
-    # harvest balance -2e-3 J, alpha 1000: d = 2 Ns/m, so F = 2 - 2 * 0.1 = 1.8 N before the fit
-    assert master_force(2.0, 0.1, 0.1, 1e-3, 1.0, -2e-3, 1000.0, 1e9, 2.0, 0.0) == (
+    # harvest balance -2e-3 J, alpha 1000: d = 2 Ns/m, so F = 2 - 2 * 0.1 = 1.8 N before the
+    # fit; with a 1 J margin (and reach 1e-6, a heavy device) it fits
+    assert master_force(2.0, 0.1, 0.1, 1e-3, 1.0, -2e-3, 1000.0, 1e9, 2.0, 1e-6) == (
         pytest.approx(1.8))
-    assert master_force(2.0, 0.1, 0.1, 1e-3, 1.0, -2e-3, 1000.0, 0.5, 2.0, 0.0) == (
+    assert master_force(2.0, 0.1, 0.1, 1e-3, 1.0, -2e-3, 1000.0, 0.5, 2.0, 1e-6) == (
         pytest.approx(1.95))  # the harvest damping is capped at d_max = 0.5 Ns/m
-    assert master_force(2.0, 0.1, 0.1, 1e-3, -1.0, -2e-3, 1000.0, 1e9, 2.0, 0.0) == 0.0
+    assert master_force(2.0, 0.1, 0.1, 1e-3, -1.0, -2e-3, 1000.0, 1e9, 2.0, 1e-6) == 0.0
     # pushing against the motion, it only harvests: -2 - 0.2 N
-    assert master_force(-2.0, 0.1, 0.1, 1e-3, 0.0, -2e-3, 1000.0, 1e9, 2.0, 0.0) == (
+    assert master_force(-2.0, 0.1, 0.1, 1e-3, 0.0, -2e-3, 1000.0, 1e9, 2.0, 1e-6) == (
         pytest.approx(-2.2))
 
 
 def test_the_slave_controller_changes_its_reference_so_the_output_fits_the_margin():
-    # F = 3 N at 0.2 m/s, T = 1 ms: 6e-4 J predicted, margin 2e-4 J: the force becomes
-    # 2e-4 / (0.2 * 1e-3) = 1 N, by a reference velocity change of (3 - 1) / 4 = 0.5 m/s, and
-    # it refused (3 - 1) * 0.2 * 1e-3 = 4e-4 J
-    F, c, refused = slave_correction(3.0, 0.2, 1e-3, 2e-4, 4.0, 3.0, 0.0)
-    assert (F, c, refused) == (pytest.approx(1.0), pytest.approx(0.5), pytest.approx(4e-4))
-    assert slave_correction(3.0, 0.2, 1e-3, 1e-3, 4.0, 3.0, 0.0) == (3.0, 0.0, 0.0)  # it fits
-    assert slave_correction(3.0, 0.2, 1e-3, 0.0, 0.0, 3.0, 0.0) == (3.0, 0.0, 0.0)  # no ref.
+    # F = 3 N at 0.2 m/s, T = 1 ms, F_before = 3 N, reach 1e-3: b = 0.2 - 0.003 = 0.197, the
+    # predicted output 3 (0.197 + 0.003) 1e-3 = 6e-4 J; a 2e-4 J margin allows the root of
+    # 1e-3 F^2 + 0.197 F - 0.2 = 0: F = 0.4 / (0.197 + sqrt(0.197^2 + 8e-4)) = 1.0052 N, by a
+    # reference velocity change of (3 - F) / 4 (sensitivity 4 N s/m), refusing 6e-4 - 2e-4 J
+    F, c, refused = slave_correction(3.0, 0.2, 1e-3, 2e-4, 4.0, 3.0, 1e-3)
+    expected = 0.4 / (0.197 + (0.197**2 + 8e-4) ** 0.5)
+    assert F == pytest.approx(expected) and c == pytest.approx((3.0 - expected) / 4.0)
+    assert refused == pytest.approx(4e-4)
+    assert slave_correction(3.0, 0.2, 1e-3, 1e-3, 4.0, 3.0, 1e-3) == (3.0, 0.0, 0.0)  # fits
+    assert slave_correction(3.0, 0.2, 1e-3, 0.0, 0.0, 3.0, 1e-3) == (3.0, 0.0, 0.0)  # no ref.
 
 
 def test_the_per_port_presets_refuse_a_kinetic_credit_and_name_their_drift_gain():
