@@ -16,7 +16,44 @@ import math
 from telepass.channel import tables
 from telepass.scenario import Scenario
 from telepass.simulate import force_noise, plant_substeps
-from telepass.tdpc import PRESETS
+
+# The presets as the README's table states them (written out here, not imported).
+_NEVER, _ALWAYS, _WHEN = "never", "always", "when-negative"
+PRESETS = {
+    "none": dict(enabled=False, balance="single", device_dynamics=False,
+                 master_dissipation=_NEVER, slave_dissipation=_NEVER, energy_scaling=False),
+    "standard": dict(enabled=True, balance="single", device_dynamics=False,
+                     master_dissipation=_NEVER, slave_dissipation=_NEVER, energy_scaling=False),
+    "extended-full": dict(enabled=True, balance="single", device_dynamics=True,
+                          master_dissipation=_ALWAYS, slave_dissipation=_ALWAYS,
+                          energy_scaling=True),
+    "extended": dict(enabled=True, balance="single", device_dynamics=True,
+                     master_dissipation=_WHEN, slave_dissipation=_ALWAYS, energy_scaling=True),
+    "extended-conservative": dict(enabled=True, balance="single", device_dynamics=True,
+                                  master_dissipation=_WHEN, slave_dissipation=_WHEN,
+                                  energy_scaling=True),
+    "delayed": dict(enabled=True, balance="per-port", device_dynamics=False,
+                    master_dissipation=_NEVER, slave_dissipation=_NEVER, energy_scaling=False),
+    "delayed-extended": dict(enabled=True, balance="per-port", device_dynamics=False,
+                             master_dissipation=_WHEN, slave_dissipation=_ALWAYS,
+                             energy_scaling=True),
+}
+
+
+def _received(sc: Scenario) -> tuple[list[int], list[int]] | None:
+    """Which packet each site holds at each sample: (forward, backward), None if ideal.
+
+    A constant delay is worked out here (nearest sample, halves up, as the README states);
+    jitter and loss are seeded random input data, taken from `telepass.channel.tables`."""
+    if sc.channel.ideal:
+        return None
+    n = sc.n_samples + 1
+    directions = [sc.channel.direction(name) for name in ("forward", "backward")]
+    if all(d.jitter == 0.0 and d.loss == 0.0 for d in directions):
+        delays = [math.floor(d.delay * sc.sample_rate + 0.5 + 1e-9) for d in directions]
+        return tuple([k - D if k >= D else -1 for k in range(n)] for D in delays)
+    found = tables(sc)
+    return tuple([int(i) for i in t.received] for t in found)
 
 SIGNALS = ("q_m", "q_s", "v_m", "v_s", "F_h", "F_m", "F_s", "F_e", "F_pas", "F_pas_s", "H",
            "W_m", "W_s", "W_h", "W_e", "E_in_m", "E_out_m", "margin_m", "unpaid_m", "E_in_s",
@@ -88,8 +125,12 @@ def _fit(F, v, v_prev, F_before, mass, T, margin):
     b = 2.0 * v - v_prev - reach * F_before
     if F * (b + reach * F) <= allowed:
         return F
-    low = (-b - math.sqrt(b * b + 4.0 * reach * allowed)) / (2.0 * reach)
-    high = (-b + math.sqrt(b * b + 4.0 * reach * allowed)) / (2.0 * reach)
+    root = math.sqrt(b * b + 4.0 * reach * allowed)  # the roots, each without cancellation
+    if b >= 0.0:
+        low, high = (-b - root) / (2.0 * reach), (2.0 * allowed / (b + root) if b + root > 0
+                                                  else 0.0)
+    else:
+        low, high = -2.0 * allowed / (root - b), (-b + root) / (2.0 * reach)
     return min(max(F, low), high)
 
 
@@ -98,7 +139,7 @@ def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
     T = 1.0 / sc.sample_rate
     n_sub = plant_substeps(sc)
     noise = force_noise(sc)
-    channel = tables(sc)
+    channel = _received(sc)
     c = sc.controller
     mu, lam = c.position_scale, c.force_scale
     enabled = PRESETS[preset]["enabled"]
@@ -166,7 +207,7 @@ def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
             sent[p].append(own[p])
         other = {}
         for p, o, table in (("m", "s", 1), ("s", "m", 0)):  # the backward table feeds the master
-            index = k if channel is None else int(channel[table].received[k])
+            index = k if channel is None else channel[table][k]
             if index < 0:
                 other[p] = rest[o]
             else:
