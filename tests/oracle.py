@@ -93,6 +93,40 @@ def _fit(F, v, v_prev, F_before, mass, T, margin):
     return min(max(F, low), high)
 
 
+def _apply(g, y) -> float:
+    """g . y, the terms added in the order of the measurements, the forces as one pair."""
+    F = g[0] * y[0] + g[1] * y[1] + g[2] * y[2] + g[3] * y[3]
+    return F + (g[4] * y[4] + g[5] * y[5])
+
+
+def _rows(c) -> tuple[list[float], list[float]]:
+    """(F_m, F_s) rows on (q_m, q_s, v_m, v_s, F_h, F_e) as the README's "Controllers" writes
+    each type (eq. 2 for position-force; Lawrence's blocks for four-channel)."""
+    kp, kv, mu, lam = c.kp, c.kv, c.position_scale, c.force_scale
+    if c.type == "position-force":  # F_m = lam F_e, F_s = Kp (mu q_m - q_s) - Kv v_s
+        return [0, 0, 0, 0, 0, lam], [kp * mu, -kp, 0, -kv, 0, 0]
+    if c.type == "position-position-reflected":  # F_m = -lam F_s of eq. (2)'s F_s
+        return [-lam * (kp * mu), lam * kp, 0, lam * kv, 0, 0], [kp * mu, -kp, 0, -kv, 0, 0]
+    if c.type == "position-position":  # F_s = Kp (mu q_m - q_s) + Kv (mu v_m - v_s), F_m = -lam F_s
+        return ([-lam * (kp * mu), lam * kp, -lam * (kv * mu), lam * kv, 0, 0],
+                [kp * mu, -kp, kv * mu, -kv, 0, 0])
+    if c.type == "gain-matrix":
+        return list(c.gains[0]), list(c.gains[1])
+    # four-channel: F_m = -C_m v_m - C4 v_s + C6 F_h + C2 F_e, F_s = C1 v_m - C_s v_s + C3 F_h
+    # + C5 F_e, each PD block kv + kp/s; defaults: C_s = (kp, kv), C1 = mu C_s, C_m = lam mu C_s,
+    # C4 = -lam C_s, C5 = C6 = 0, C2 = lam (1 + C6), C3 = (1 + C5) / lam
+    b = c.blocks
+    given = {} if b is None else {k: v for k, v in b.model_dump().items() if v is not None}
+    c5, c6 = given.get("c5", 0.0), given.get("c6", 0.0)
+    blk = {"cs": {"kp": kp, "kv": kv}, "c1": {"kp": mu * kp, "kv": mu * kv},
+           "cm": {"kp": lam * mu * kp, "kv": lam * mu * kv},
+           "c4": {"kp": -lam * kp, "kv": -lam * kv},
+           "c2": lam * (1 + c6), "c3": (1 + c5) / lam, "c5": c5, "c6": c6, **given}
+    cm, cs, c1, c4 = blk["cm"], blk["cs"], blk["c1"], blk["c4"]
+    return ([-cm["kp"], -c4["kp"], -cm["kv"], -c4["kv"], blk["c6"], blk["c2"]],
+            [c1["kp"], -cs["kp"], c1["kv"], -cs["kv"], blk["c3"], blk["c5"]])
+
+
 def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
     """The run as {signal: values}, up to the first insane state (as the kernel stops)."""
     T = 1.0 / sc.sample_rate
@@ -205,17 +239,16 @@ def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
                 H[p] = H_new
         # eq. (2) multiplied out, term by term in the order of the measurements: a closed
         # loop with a high-gain damper amplifies even a different rounding of one product.
-        q_md = other["s"]["q"]  # the slave's view of the master (its row has no v_m term)
+        q_md, v_md = other["s"]["q"], other["s"]["v"]  # the slave's view of the master
         correction = 0.0
         if per_port:  # the slave's passivated reference of the master
             correction = -sc.tdpc.drift_gain * drift
             q_md = q_md - (drift + T * correction)
-        F_s = c.kp * mu * q_md - c.kp * q["s"] - c.kv * v["s"]
-        if c.type == "position-force":
-            F_m = lam * other["m"]["F"]
-        else:  # F_m = -lam F_s, from the master's own q_m and the slave's packet
-            F_m = (-lam * (c.kp * mu) * q["m"] + lam * c.kp * other["m"]["q"]
-                   + lam * c.kv * other["m"]["v"])
+            v_md = v_md - correction
+        rows = _rows(c)
+        m_view = (q["m"], other["m"]["q"], v["m"], other["m"]["v"], F_meas["m"], other["m"]["F"])
+        s_view = (q_md, q["s"], v_md, v["s"], other["s"]["F"], F_meas["s"])
+        F_m, F_s = _apply(rows[0], m_view), _apply(rows[1], s_view)
         if per_port:
             harvest = own["m"]["E_in"] - scale * other["m"]["E_need"]
             F_after = F_m - damping(harvest, "m") * v["m"]
@@ -226,7 +259,7 @@ def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
             reach, b = T / (2 * masses["s"]), 2 * v["s"] - prev_v["s"]
             b -= T / (2 * masses["s"]) * before["s"]
             refused += T * (F_s * (b + reach * F_s) - target * (b + reach * target))
-            correction += (F_s - target) / (c.kp * mu * T)  # the slave row on q_m, times T
+            correction += (F_s - target) / (rows[1][0] * T + rows[1][2])  # on q_m, v_m
             drift += T * correction
             H_row = harvest
         else:

@@ -30,6 +30,7 @@ from telepass.analysis.design import (
 )
 from telepass.contact import VERDICTS, is_unstable
 from telepass.errors import ScenarioError
+from telepass.gains import force_scale_overrides
 from telepass.grid import Point, check_count, check_points, parse_spec
 from telepass.loading import load_scenario
 from telepass.provenance import preset_options
@@ -165,8 +166,9 @@ def complementarity(scenario: Scenario | str, ke: list[float] | str | None = Non
     check_count(len(kes) * (len(PRESETS) + len(mls)), "--ke/--mu-lambda")
     mu, lam = base.controller.position_scale, base.controller.force_scale
     line: list[Point] = [(_stiffness_overrides(base, k), p) for k in kes for p in PRESETS]
-    grid: list[Point] = [({**_stiffness_overrides(base, k), "controller.force_scale": ml / mu},
-                          "none") for ml in mls for k in kes]
+    grid: list[Point] = [({**_stiffness_overrides(base, k),
+                           **force_scale_overrides(base.controller, ml / mu)}, "none")
+                         for ml in mls for k in kes]
     check_points(base, line[::len(PRESETS)] + grid, "--ke/--mu-lambda")
     table = _Table(base, run_points(base, line + grid, executor, progress=progress)["values"])
 

@@ -65,14 +65,65 @@ class Device(_Strict):
     initial_position: float = 0.0  # m
 
 
-class Controller(_Strict):
-    """A bilateral controller; `telepass.controllers` turns it into gains."""
+class PD(_Strict):
+    """A PD-type block of the four-channel controller, C(s) = kv + kp / s on a velocity: force
+    kp q + kv v on the measured position q and velocity v."""
 
-    type: Literal["position-force", "position-position"] = "position-force"
+    kp: float = 0.0  # N/m
+    kv: float = 0.0  # Ns/m
+
+
+class FourChannelBlocks(_Strict):
+    """The blocks of Lawrence's (1993) four-channel controller (`telepass.gains`); each one left
+    out takes its default from `kp`, `kv`, `position_scale`, `force_scale`."""
+
+    cm: PD | None = None  # master's local position controller
+    cs: PD | None = None  # slave's local position controller
+    c1: PD | None = None  # master velocity -> slave force
+    c4: PD | None = None  # slave velocity -> master force (sign as Lawrence's: F_m = -C4 v_s)
+    c2: float | None = None  # environment force F_e -> master force
+    c3: float | None = None  # operator force F_h -> slave force
+    c5: float | None = None  # local force feedback at the slave (F_e)
+    c6: float | None = None  # local force feedback at the master (F_h)
+
+
+ControllerType = Literal["position-force", "position-position", "position-position-reflected",
+                         "four-channel", "gain-matrix"]
+CONTROLLER_TYPES: tuple[str, ...] = get_args(ControllerType)
+GAIN_ROW = 6  # (q_m, q_s, v_m, v_s, F_h, F_e)
+
+
+class Controller(_Strict):
+    """A bilateral controller; `telepass.controllers` turns it into gains.
+
+    `kp`, `kv`, `position_scale`, `force_scale` are the built-in controllers' parameters; the
+    scales are also the chain's ideal (eq. 13) and the energy scaling (eq. 15) of every type.
+    """
+
+    type: ControllerType = "position-force"
     kp: NonNegative  # N/m
     kv: NonNegative  # Ns/m
     position_scale: Annotated[float, Field(gt=0), AfterValidator(_invertible)]  # mu; lam/mu
     force_scale: Positive  # lam
+    gains: list[list[float]] | None = None  # gain-matrix: rows (F_m, F_s), columns GAIN_ROW
+    blocks: FourChannelBlocks | None = None  # four-channel: blocks set one by one
+
+    @model_validator(mode="after")
+    def _keys_of_its_type(self) -> Controller:
+        if self.type == "gain-matrix":
+            if self.gains is None:
+                raise ValueError("gains: required by type 'gain-matrix' (two rows of six: "
+                                 "F_m and F_s on q_m, q_s, v_m, v_s, F_h, F_e)")
+            if len(self.gains) != 2 or any(len(row) != GAIN_ROW for row in self.gains):
+                raise ValueError(f"gains: must be two rows of six numbers (got "
+                                 f"{len(self.gains)} rows of {[len(r) for r in self.gains]})")
+            if not all(math.isfinite(g) for row in self.gains for g in row):
+                raise ValueError("gains: must be finite numbers")
+        elif self.gains is not None:
+            raise ValueError(f"gains: only for type 'gain-matrix' (this is {self.type!r})")
+        if self.blocks is not None and self.type != "four-channel":
+            raise ValueError(f"blocks: only for type 'four-channel' (this is {self.type!r})")
+        return self
 
 
 class SineSetpoint(_Strict):

@@ -6,6 +6,7 @@ numeric bounds can be checked against the closed forms of eq. (5) and eq. (6).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any
@@ -19,6 +20,7 @@ from telepass.analysis.domain import check_analysable
 from telepass.analysis.sampled_passivity import sampled_passivity
 from telepass.analysis.twoport import MODELS, Chain, channel_delays, channel_report
 from telepass.errors import ScenarioError
+from telepass.gains import gain_matrix, gain_matrix_at
 from telepass.scenario import Scenario
 
 RTOL = 1e-7  # relative tolerance of every bound (7 digits)
@@ -27,11 +29,12 @@ HUGE_STIFFNESS = 1e12  # N/m: a design passing here is taken as guaranteed for e
 
 def chain_with_mu_lambda(scenario: Scenario, mu_lambda: float,
                          model: str = "continuous") -> Chain:
-    """The scenario's chain with lam set so that mu*lam = mu_lambda (mu kept)."""
+    """The scenario's chain with lam set so that mu*lam = mu_lambda (mu kept;
+    `telepass.gains.gain_matrix_at`)."""
     c = scenario.controller
-    controller = c.model_copy(update={"force_scale": mu_lambda / c.position_scale})
-    return Chain.of(scenario.master, scenario.slave, controller, model, scenario.sample_rate,
-                    scenario.sensors.velocity, channel_delays(scenario))
+    chain = Chain.of(scenario.master, scenario.slave, c, model, scenario.sample_rate,
+                     scenario.sensors.velocity, channel_delays(scenario))
+    return dataclasses.replace(chain, G=gain_matrix_at(c, mu_lambda / c.position_scale))
 
 
 def _signed(verdict: Verdict) -> float:
@@ -159,9 +162,12 @@ def design_report(scenario: Scenario, ke_max: float | None = None,
 
 
 def has_closed_form(scenario: Scenario) -> bool:
-    """Whether eq. (6) gives the scenario's BEP bound in closed form (P-F with Kp > 0, and no
-    constant channel delay: eq. 6 is the undelayed chain's)."""
-    return (scenario.controller.type == "position-force" and scenario.controller.kp > 0
+    """Whether eq. (6) gives the scenario's BEP bound in closed form (P-F with Kp > 0, or any
+    type whose gain matrix is P-F's of the same parameters, and no constant channel delay:
+    eq. 6 is the undelayed chain's)."""
+    c = scenario.controller
+    pf = c.model_copy(update={"type": "position-force", "gains": None, "blocks": None})
+    return (np.array_equal(gain_matrix(c), gain_matrix(pf)) and c.kp > 0
             and channel_delays(scenario) == (0.0, 0.0))
 
 

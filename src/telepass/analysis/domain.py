@@ -26,10 +26,38 @@ MIN_DAMPING_RATIO = 1e-9  # of the slave's position loop, (B_s + Kv) / (2 sqrt(K
 MAX_REGISTER_STATES = 400  # sampled model: P-F 400 samples of round trip (0.4 s at 1 kHz)
 
 
+def _gain_key(scenario: Scenario) -> str:
+    """The key to blame for a gain of a type not built from kp, kv, mu, lam alone."""
+    return "controller.gains" if scenario.controller.type == "gain-matrix" else \
+        "controller.blocks"
+
+
+def _matrix_rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
+    """Rates of a gain matrix read entry by entry: sqrt(|G_q| / M) and |G_v| / M of each
+    command on each position and velocity, M the commanded device's mass."""
+    from telepass.gains import gain_matrix
+
+    G = gain_matrix(scenario.controller)
+    key = _gain_key(scenario)
+    out = []
+    for row, device, name in ((0, scenario.master, "master.mass"),
+                              (1, scenario.slave, "slave.mass")):
+        for col in range(4):
+            g = abs(float(G[row, col]))
+            rate = math.sqrt(g / device.mass) if col < 2 else g / device.mass
+            out.append((rate, {key: g, name: device.mass}))
+    return out
+
+
 def rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
     """The chain's rates (rad/s), each with the fields it is made of."""
     m, s, c = scenario.master, scenario.slave, scenario.controller
     mu, lam = c.position_scale, c.force_scale
+    if c.type in ("gain-matrix", "four-channel") and (c.type == "gain-matrix"
+                                                       or c.blocks is not None):
+        return [(m.damping / m.mass, {"master.damping": m.damping, "master.mass": m.mass}),
+                (s.damping / s.mass, {"slave.damping": s.damping, "slave.mass": s.mass}),
+                *_matrix_rates(scenario)]
     out = [
         (math.sqrt(c.kp / s.mass), {"controller.kp": c.kp, "slave.mass": s.mass}),
         (math.sqrt(c.kp * mu / s.mass), {"controller.kp": c.kp, "controller.position_scale": mu,
@@ -38,7 +66,7 @@ def rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
                                        "slave.mass": s.mass}),
         (m.damping / m.mass, {"master.damping": m.damping, "master.mass": m.mass}),
     ]
-    if c.type == "position-position":  # F_m = -lam F_s: the slave's PD acts on the master
+    if c.type != "position-force":  # F_m = -lam F_s: the slave's PD acts on the master
         out += [
             (math.sqrt(lam * c.kp * mu / m.mass), {"controller.force_scale": lam,
                                                    "controller.kp": c.kp,
@@ -46,6 +74,9 @@ def rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
                                                    "master.mass": m.mass}),
             (lam * c.kv / m.mass, {"controller.force_scale": lam, "controller.kv": c.kv,
                                    "master.mass": m.mass}),
+            (lam * mu * c.kv / m.mass, {"controller.force_scale": lam, "controller.kv": c.kv,
+                                        "controller.position_scale": mu,
+                                        "master.mass": m.mass}),
         ]
     return out
 
@@ -53,6 +84,7 @@ def rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
 def check_analysable(scenario: Scenario, model: str = "continuous") -> None:
     """Refuse (ScenarioError) a chain the frequency-domain analysis cannot compute with."""
     source = f"scenario '{scenario.name}'"
+    _check_operator_force(scenario, source)
     if model == "sampled":
         _check_registers(scenario, source)
     c = scenario.controller
@@ -76,10 +108,20 @@ def check_analysable(scenario: Scenario, model: str = "continuous") -> None:
 
 
 def _check_damping(scenario: Scenario, source: str) -> None:
+    from telepass.gains import gain_matrix
+
     s, c = scenario.slave, scenario.controller
-    if c.kp == 0.0:  # no position loop: a wall's resonance is swept by the class itself
+    G = gain_matrix(c)
+    kp, kv = -float(G[1, 1]), -float(G[1, 3])  # the slave's own loop (c.kp, c.kv built in)
+    if kp <= 0.0:  # no position loop: a wall's resonance is swept by the class itself
         return
-    zeta = (s.damping + c.kv) / (2.0 * math.sqrt(c.kp * s.mass))
+    zeta = (s.damping + kv) / (2.0 * math.sqrt(kp * s.mass))
+    if not (kp == c.kp and kv == c.kv):  # gains not the fields: blame the gains
+        if zeta >= MIN_DAMPING_RATIO:
+            return
+        raise ScenarioError(source, _gain_key(scenario), f"the slave's position loop has a "
+                            f"damping ratio of {zeta:.3g}, below {MIN_DAMPING_RATIO:g}: the "
+                            "frequency-domain analysis cannot decide passivity there")
     if zeta >= MIN_DAMPING_RATIO:
         return
     if zeta == 0.0:
@@ -110,3 +152,18 @@ def _check_registers(scenario: Scenario, source: str) -> None:
     raise ScenarioError(source, key, f"delays of {D_f} (forward) and {D_b} (backward) samples "
                         f"put {n} packet registers in the sampled model's exact poles, beyond "
                         f"the {MAX_REGISTER_STATES} it computes with (use --model continuous)")
+
+
+def _check_operator_force(scenario: Scenario, source: str) -> None:
+    """A slave command on F_h over a delayed channel: the open two-port's poles (v_m imposed)
+    then need the master's delayed held command, which the models do not carry."""
+    from telepass.analysis.twoport import channel_delays
+    from telepass.gains import gain_matrix
+
+    if channel_delays(scenario) == (0.0, 0.0) or gain_matrix(scenario.controller)[1, 4] == 0.0:
+        return
+    key = {"four-channel": "controller.blocks.c3", "gain-matrix": "controller.gains"}.get(
+        scenario.controller.type, "controller.type")
+    raise ScenarioError(source, key, "the slave's command uses the operator force F_h over a "
+                        "delayed channel, which the frequency-domain poles do not model (set "
+                        "it to 0, or analyse without the delay)")

@@ -20,8 +20,9 @@ approximant of e^{-s tau/n}, n times), which converge to the rightmost roots as 
 
 Terminations: the wall F_e = -K_e q_s - B_e v_s, and either a human F_h = -k_h q_m - b_h v_m
 (mass m_h added to the master's) or, with `human=None`, the master velocity imposed (v_m = 0:
-the poles of the open two-port h, which is driven by v_m; F_h is then an output, and a gain
-from F_h into the slave command is not part of this loop).
+the poles of the open two-port h, which is driven by v_m; F_h is then an output: the force
+that holds the master still against its held command, F_h(k) = -F_m(k-1), a state when the
+slave's command uses F_h, as the four-channel controller's C3 does).
 """
 
 from __future__ import annotations
@@ -97,10 +98,15 @@ def closed_loop_matrix(chain, K_e: float = 0.0, B_e: float = 0.0, human=None) ->
     D_f, D_b = chain.delay_samples
     if D_f == D_b == 0:
         K = chain.G @ Cx, chain.G @ Cp  # F(k) = K[0] x + K[1] p
-        M = np.zeros((6, 6), dtype=K[0].dtype)  # complex gains: the z-domain tests
+        held = human is None and chain.G[1, 4] != 0.0
+        n = 7 if held else 6
+        M = np.zeros((n, n), dtype=K[0].dtype)  # complex gains: the z-domain tests
         M[:4, :4] = Phi + Gam @ K[0]
-        M[:4, 4:] = Gam @ K[1]
+        M[:4, 4:6] = Gam @ K[1]
         M[4, 0] = M[5, 2] = 1.0  # p(k+1) = (q_m(k), q_s(k))
+        if held:  # v_m imposed: F_h(k) = -F_m(k-1), the held command the master resists
+            M[:4, 6] = -(Gam @ chain.G[:, 4])
+            M[6, :4], M[6, 4:6], M[6, 6] = K[0][0], K[1][0], -chain.G[0, 4]
         return M
     return _delayed_matrix(chain.G, Phi, Gam, np.hstack([Cx, Cp]), D_f, D_b)
 
@@ -157,7 +163,7 @@ def closed_loop_poles(chain, K_e: float = 0.0, B_e: float = 0.0, human=None) -> 
     if chain.T > 0:
         M = closed_loop_matrix(chain, K_e, B_e, human)
         if human is None:
-            keep = [i for i in range(6) if i not in MASTER_STATES]
+            keep = [i for i in range(M.shape[0]) if i not in MASTER_STATES]
             M = M[np.ix_(keep, keep)]
         z = np.linalg.eigvals(M)
         z = z[np.abs(z) > 1e-300]
