@@ -112,6 +112,8 @@ def _rows(c) -> tuple[list[float], list[float]]:
                 [kp * mu, -kp, kv * mu, -kv, 0, 0])
     if c.type == "gain-matrix":
         return list(c.gains[0]), list(c.gains[1])
+    if c.type == "state-space":  # D; C x is added by the caller
+        return list(c.D[0]), list(c.D[1])
     # four-channel: F_m = -C_m v_m - C4 v_s + C6 F_h + C2 F_e, F_s = C1 v_m - C_s v_s + C3 F_h
     # + C5 F_e, each PD block kv + kp/s; defaults: C_s = (kp, kv), C1 = mu C_s, C_m = lam mu C_s,
     # C4 = -lam C_s, C5 = C6 = 0, C2 = lam (1 + C6), C3 = (1 + C5) / lam
@@ -174,6 +176,8 @@ def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
     received = {"m": 0.0, "s": 0.0}
     rx_scale = {"m": scale, "s": 1.0 / scale}
     drift, refused = 0.0, 0.0  # the slave's: reference offset (master units), refused energy
+    n_states = len(c.A) if c.type == "state-space" else 0
+    xc = {"m": [0.0] * n_states, "s": [0.0] * n_states}  # each site's copy of the state
     for k in range(sc.n_samples + 1):
         q_m, v_m, q_s, v_s = state[:4]
         if not all(math.isfinite(x) and abs(x) <= 10.0 for x in (q_m, q_s, v_m, v_s)):
@@ -249,6 +253,13 @@ def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
         m_view = (q["m"], other["m"]["q"], v["m"], other["m"]["v"], F_meas["m"], other["m"]["F"])
         s_view = (q_md, q["s"], v_md, v["s"], other["s"]["F"], F_meas["s"])
         F_m, F_s = _apply(rows[0], m_view), _apply(rows[1], s_view)
+        if c.type == "state-space":  # each site: F = D y + C x, then x <- A x + B y
+            F_m += sum(ci * xi for ci, xi in zip(c.C[0], xc["m"], strict=True))
+            F_s += sum(ci * xi for ci, xi in zip(c.C[1], xc["s"], strict=True))
+            for p, view in (("m", m_view), ("s", s_view)):
+                xc[p] = [sum(a * xi for a, xi in zip(c.A[i], xc[p], strict=True))
+                         + sum(b * y for b, y in zip(c.B[i], view, strict=True))
+                         for i in range(len(c.A))]
         if per_port:
             harvest = own["m"]["E_in"] - scale * other["m"]["E_need"]
             F_after = F_m - damping(harvest, "m") * v["m"]

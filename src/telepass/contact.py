@@ -70,9 +70,9 @@ def segment_verdicts(metrics: dict) -> str:
 def default_press_gap(scenario: Scenario) -> float:
     """GAP_PERIODS periods of the slave's position loop, 2 pi sqrt(M_s / K), in seconds
     (FALLBACK_GAP when the controller gives the slave no position stiffness)."""
-    from telepass.controllers import gain_matrix
+    from telepass.gains import static_gain
 
-    stiffness = -gain_matrix(scenario.controller)[1, 1]  # -dF_s/dq_s
+    stiffness = -static_gain(scenario.controller)[1, 1]  # -dF_s/dq_s
     if stiffness <= 0.0:
         return FALLBACK_GAP
     return GAP_PERIODS * 2.0 * math.pi * math.sqrt(scenario.slave.mass / stiffness)

@@ -27,11 +27,14 @@ def gain_matrix(controller: Controller) -> np.ndarray:
     the slave's absolute damping -Kv v_s, and F_m = -lam F_s.
     four-channel: `four_channel_blocks`, `four_channel_matrix`.
     gain-matrix: `controller.gains` as given.
+    state-space: D, the direct feedthrough (`state_space`, `static_gain`).
     """
     kp, kv = controller.kp, controller.kv
     mu, lam = controller.position_scale, controller.force_scale
     if controller.type == "gain-matrix":
         return np.array(controller.gains, dtype=float)
+    if controller.type == "state-space":  # its direct feedthrough; `state_space` has the rest
+        return np.array(controller.D, dtype=float)
     if controller.type == "four-channel":
         return four_channel_matrix(four_channel_blocks(controller))
     slave_pd = np.array([kp * mu, -kp, 0.0, -kv, 0.0, 0.0])
@@ -88,27 +91,69 @@ def four_channel_matrix(b: dict) -> np.ndarray:
     ])
 
 
-def gain_matrix_at(controller: Controller, force_scale: float) -> np.ndarray:
-    """The gain matrix with the force scale lam set to `force_scale` (mu*lam searches of the
-    frequency-domain design).
+def state_space(controller: Controller):
+    """(A, B, C, D) of a state-space controller as arrays, or None for a static type."""
+    if controller.type != "state-space":
+        return None
+    return tuple(np.array(getattr(controller, k), dtype=float) for k in ("A", "B", "C", "D"))
+
+
+def static_gain(controller: Controller) -> np.ndarray:
+    """The gain matrix a static type applies; for a state-space controller its gain at
+    z = 1 (constant measurements), D + C (I - A)^-1 B, or D where I - A is singular (an
+    integrator: no constant gain)."""
+    ss = state_space(controller)
+    if ss is None:
+        return gain_matrix(controller)
+    A, B, C, D = ss
+    try:
+        return D + C @ np.linalg.solve(np.eye(len(A)) - A, B)
+    except np.linalg.LinAlgError:
+        return D
+
+
+def transfer(ss, z: np.ndarray) -> np.ndarray:
+    """K(z) = C (z I - A)^-1 B + D of a state-space controller at each z, shape
+    (2, 6) + z.shape."""
+    A, B, C, D = ss
+    z = np.asarray(z, dtype=complex)
+    flat = z.reshape(-1)
+    X = np.linalg.solve(flat[:, None, None] * np.eye(len(A)) - A,
+                        np.broadcast_to(B, (len(flat), *B.shape)))
+    return np.moveaxis(C @ X + D, 0, -1).reshape((2, 6) + z.shape)
+
+
+def scaled_controller(controller: Controller, force_scale: float) -> Controller:
+    """`controller` with the force scale lam set to `force_scale` (the mu*lam searches of the
+    frequency-domain design and of `complementarity`).
 
     A built-in type (and the four-channel defaults) is recomputed from its parameters; blocks
-    set one by one do not change. A `gain-matrix` controller scales its master row, whose
-    entries the built-in types all make proportional to lam, by `force_scale / force_scale`
-    of the scenario: equal to the built-in's matrix, equal results (bit for bit when the
-    ratio's rounding is exact, as for the paper's lam = 0.5).
+    set one by one do not change. A `gain-matrix` controller scales its master row, and a
+    `state-space` one its master output row (C and D), whose entries the built-in types all
+    make proportional to lam, by `force_scale / force_scale` of the scenario: equal to the
+    built-in's matrix, equal results (bit for bit when the ratio's rounding is exact, as for
+    the paper's lam = 0.5).
     """
-    if controller.type == "gain-matrix":
-        G = gain_matrix(controller)
-        G[0] *= force_scale / controller.force_scale
-        return G
-    return gain_matrix(controller.model_copy(update={"force_scale": force_scale}))
+    ratio = force_scale / controller.force_scale
+    update: dict = {"force_scale": force_scale}
+    for key in ("gains", "C", "D") if controller.type in ("gain-matrix", "state-space") else ():
+        rows = getattr(controller, key)
+        if rows is not None:
+            scaled = np.array(rows, dtype=float)
+            scaled[0] *= ratio
+            update[key] = scaled.tolist()
+    return controller.model_copy(update=update)
+
+
+def gain_matrix_at(controller: Controller, force_scale: float) -> np.ndarray:
+    """The gain matrix of `scaled_controller(controller, force_scale)`."""
+    return gain_matrix(scaled_controller(controller, force_scale))
 
 
 def force_scale_overrides(controller: Controller, force_scale: float) -> dict:
-    """Scenario overrides that set lam to `force_scale` as `gain_matrix_at` does (a sweep over
-    mu*lam, `telepass.complementarity`): the gains too for a `gain-matrix` controller."""
-    out: dict = {"controller.force_scale": force_scale}
-    if controller.type == "gain-matrix":
-        out["controller.gains"] = gain_matrix_at(controller, force_scale).tolist()
-    return out
+    """Scenario overrides that set lam to `force_scale` as `scaled_controller` does (a sweep
+    over mu*lam, `telepass.complementarity`)."""
+    scaled = scaled_controller(controller, force_scale)
+    return {f"controller.{key}": getattr(scaled, key) for key in ("force_scale", "gains", "C",
+                                                                   "D")
+            if getattr(scaled, key) != getattr(controller, key) or key == "force_scale"}

@@ -88,9 +88,20 @@ class FourChannelBlocks(_Strict):
 
 
 ControllerType = Literal["position-force", "position-position", "position-position-reflected",
-                         "four-channel", "gain-matrix"]
+                         "four-channel", "gain-matrix", "state-space"]
 CONTROLLER_TYPES: tuple[str, ...] = get_args(ControllerType)
 GAIN_ROW = 6  # (q_m, q_s, v_m, v_s, F_h, F_e)
+MAX_ORDER = 4  # states of a state-space controller (each site keeps a copy, in registers)
+Matrix = list[list[float]]
+
+
+def _shape(name: str, value: Matrix | None, rows: int, cols: int) -> None:
+    if value is None:
+        raise ValueError(f"{name}: required by type 'state-space' (x(k+1) = A x + B y, "
+                         "(F_m, F_s) = C x + D y)")
+    if len(value) != rows or any(len(row) != cols for row in value):
+        raise ValueError(f"{name}: must be {rows} rows of {cols} numbers (got {len(value)} rows "
+                         f"of {[len(r) for r in value]})")
 
 
 class Controller(_Strict):
@@ -107,6 +118,12 @@ class Controller(_Strict):
     force_scale: Positive  # lam
     gains: list[list[float]] | None = None  # gain-matrix: rows (F_m, F_s), columns GAIN_ROW
     blocks: FourChannelBlocks | None = None  # four-channel: blocks set one by one
+    # state-space, discrete at the sample rate, on y = GAIN_ROW: x(k+1) = A x(k) + B y(k),
+    # (F_m, F_s) = C x(k) + D y(k); n = len(A) states, 1 <= n <= MAX_ORDER
+    A: Matrix | None = None
+    B: Matrix | None = None
+    C: Matrix | None = None
+    D: Matrix | None = None
 
     @model_validator(mode="after")
     def _keys_of_its_type(self) -> Controller:
@@ -123,6 +140,19 @@ class Controller(_Strict):
             raise ValueError(f"gains: only for type 'gain-matrix' (this is {self.type!r})")
         if self.blocks is not None and self.type != "four-channel":
             raise ValueError(f"blocks: only for type 'four-channel' (this is {self.type!r})")
+        if self.type == "state-space":
+            n = len(self.A) if self.A else 0
+            if self.A is not None and not 1 <= n <= MAX_ORDER:
+                raise ValueError(f"A: a state-space controller has 1 to {MAX_ORDER} states "
+                                 f"(got {n})")
+            for name, rows, cols in (("A", n, n), ("B", n, GAIN_ROW), ("C", 2, n),
+                                     ("D", 2, GAIN_ROW)):
+                _shape(name, getattr(self, name), rows, cols)
+        else:
+            for name in ("A", "B", "C", "D"):
+                if getattr(self, name) is not None:
+                    raise ValueError(f"{name}: only for type 'state-space' (this is "
+                                     f"{self.type!r})")
         return self
 
 

@@ -67,6 +67,12 @@ class SiteParams(NamedTuple):
     drift_gain: float  # 1/s, per-port slave: pull of its reference back to the master
     sensitivity: float  # N s/m, per-port slave: g_q T + g_v of its row (`ports.slave_correction`)
     rx_scale: float  # energy received from the other site, in this site's units (eq. 15)
+    # state-space controller (`telepass.gains.state_space`, padded with zeros to MAX_ORDER
+    # states): `gains` is this site's row of D, and each site keeps its own copy of the state
+    stateful: bool = False
+    ss_A: tuple = (0.0,) * 16  # A, row by row (4 x 4)
+    ss_B: tuple = (0.0,) * 24  # B, row by row (4 x 6)
+    ss_C: tuple = (0.0,) * 4  # this site's row of C
 
 
 class Packet(NamedTuple):
@@ -97,13 +103,14 @@ class SiteState(NamedTuple):
     delta: float = 0.0  # m (master units), per-port slave: received master position - reference
     refused: float = 0.0  # J, per-port slave: predicted output its controller refused so far
     F_before: float = 0.0  # N, the force held over the period before the current one
+    xc: tuple = (0.0, 0.0, 0.0, 0.0)  # this site's copy of a state-space controller's state
 
 
 @njit(cache=True)
 def initial_state(q0_measured):
     """At rest before the run, reading `q0_measured`."""
     return SiteState(q0_measured, 0.0, 0.0, 0.0, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                     0.0)
+                     0.0, (0.0, 0.0, 0.0, 0.0))
 
 
 @njit(cache=True)
@@ -178,6 +185,10 @@ def command(p, s, own, other):
     q_s, v_s = (q_other, v_other) if p.is_master else (sl.q, sl.v)
     F = g[0] * q_m + g[1] * q_s + g[2] * v_m + g[3] * v_s
     F += g[4] * m.F + g[5] * sl.F
+    xc = s.xc
+    if p.stateful:  # F = C x + D y, then x <- A x + B y, on this site's view y
+        F += p.ss_C[0] * xc[0] + p.ss_C[1] * xc[1] + p.ss_C[2] * xc[2] + p.ss_C[3] * xc[3]
+        xc = state_update(p.ss_A, p.ss_B, xc, (q_m, q_s, v_m, v_s, m.F, sl.F))
     F_pas = 0.0
     refused = s.refused
     if p.per_port and p.is_master:
@@ -197,8 +208,24 @@ def command(p, s, own, other):
         F_pas = -modulated_damping(H, p.alpha, p.max_damping) * own.v
     state = SiteState(own.q, own.v, saturate(F + F_pas, p.max_force), H, False, own.E_in,
                       s.E_out + max(-own.dH, 0.0), credit, margin, unpaid, received,
-                      delta, refused, s.F_held)
+                      delta, refused, s.F_held, xc)
     return state, F, F_pas
+
+
+@njit(cache=True, inline="always")
+def _row(M, i, n, v):
+    """Row i of the row-major matrix M (n columns) times the n-tuple v."""
+    acc = 0.0
+    for j in range(n):
+        acc += M[i * n + j] * v[j]
+    return acc
+
+
+@njit(cache=True)
+def state_update(A, B, x, y):
+    """x(k+1) = A x(k) + B y(k) of a state-space controller (4 states, padded)."""
+    return (_row(A, 0, 4, x) + _row(B, 0, 6, y), _row(A, 1, 4, x) + _row(B, 1, 6, y),
+            _row(A, 2, 4, x) + _row(B, 2, 6, y), _row(A, 3, 4, x) + _row(B, 3, 6, y))
 
 
 def site_parameters(scenario, options) -> tuple[SiteParams, SiteParams]:
@@ -210,6 +237,12 @@ def site_parameters(scenario, options) -> tuple[SiteParams, SiteParams]:
     sensors = scenario.sensors
     T = 1.0 / float(scenario.sample_rate)
     sensitivity = float(G[1, 0] * T + G[1, 2])  # the slave row on the master's motion
+    ss = state_space_rows(scenario.controller)
+    if options.per_port and ss is not None:
+        raise ScenarioError(f"scenario '{scenario.name}'", "controller.type",
+                            f"'state-space' has no site split for the per-port preset "
+                            f"{options.preset!r}: the slave's reference correction does not "
+                            "reach its state")
     if options.per_port and sensitivity == 0.0:
         raise ScenarioError(f"scenario '{scenario.name}'", "controller.type",
                             f"{scenario.controller.type!r} has no site split for the per-port "
@@ -237,7 +270,29 @@ def site_parameters(scenario, options) -> tuple[SiteParams, SiteParams]:
                        damper=options.enabled and options.damper_location == "both",
                        sensitivity=sensitivity, rx_scale=1.0 / scale if scale else math.inf,
                        **common)
+    if ss is not None:
+        A, B, C = ss
+        master = master._replace(stateful=True, ss_A=A, ss_B=B, ss_C=C[0])
+        slave = slave._replace(stateful=True, ss_A=A, ss_B=B, ss_C=C[1])
     return master, slave
+
+
+def state_space_rows(controller):
+    """(A, B, (C row of F_m, C row of F_s)) as flat tuples padded to MAX_ORDER states, or
+    None for a static controller."""
+    from telepass.gains import state_space
+    from telepass.scenario import MAX_ORDER
+
+    ss = state_space(controller)
+    if ss is None:
+        return None
+    A, B, C, _ = ss
+    n = len(A)
+    Ap, Bp = np.zeros((MAX_ORDER, MAX_ORDER)), np.zeros((MAX_ORDER, 6))
+    Cp = np.zeros((2, MAX_ORDER))
+    Ap[:n, :n], Bp[:n], Cp[:, :n] = A, B, C
+    return (tuple(Ap.ravel().tolist()), tuple(Bp.ravel().tolist()),
+            (tuple(Cp[0].tolist()), tuple(Cp[1].tolist())))
 
 
 def site_row(p: SiteParams) -> np.ndarray:
@@ -254,4 +309,12 @@ def site_from_row(r):
     return SiteParams(r[0] != 0.0, r[1], r[2], r[3], r[4], r[5], r[6] != 0.0, r[7],
                       r[8] != 0.0, (r[9], r[10], r[11], r[12], r[13], r[14]), r[15] != 0.0,
                       r[16] != 0.0, int(r[17]), int(r[18]), r[19], r[20], r[21], r[22] != 0.0,
-                      r[23] != 0.0, r[24], r[25], r[26])
+                      r[23] != 0.0, r[24], r[25], r[26], r[27] != 0.0,
+                      _t4(r, 28) + _t4(r, 32) + _t4(r, 36) + _t4(r, 40),
+                      _t4(r, 44) + _t4(r, 48) + _t4(r, 52) + _t4(r, 56) + _t4(r, 60)
+                      + _t4(r, 64), _t4(r, 68))
+
+
+@njit(cache=True, inline="always")
+def _t4(r, i):
+    return (r[i], r[i + 1], r[i + 2], r[i + 3])

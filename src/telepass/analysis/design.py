@@ -6,7 +6,6 @@ numeric bounds can be checked against the closed forms of eq. (5) and eq. (6).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any
@@ -20,7 +19,7 @@ from telepass.analysis.domain import check_analysable
 from telepass.analysis.sampled_passivity import sampled_passivity
 from telepass.analysis.twoport import MODELS, Chain, channel_delays, channel_report
 from telepass.errors import ScenarioError
-from telepass.gains import gain_matrix, gain_matrix_at
+from telepass.gains import gain_matrix, scaled_controller
 from telepass.scenario import Scenario
 
 RTOL = 1e-7  # relative tolerance of every bound (7 digits)
@@ -30,11 +29,10 @@ HUGE_STIFFNESS = 1e12  # N/m: a design passing here is taken as guaranteed for e
 def chain_with_mu_lambda(scenario: Scenario, mu_lambda: float,
                          model: str = "continuous") -> Chain:
     """The scenario's chain with lam set so that mu*lam = mu_lambda (mu kept;
-    `telepass.gains.gain_matrix_at`)."""
-    c = scenario.controller
-    chain = Chain.of(scenario.master, scenario.slave, c, model, scenario.sample_rate,
-                     scenario.sensors.velocity, channel_delays(scenario))
-    return dataclasses.replace(chain, G=gain_matrix_at(c, mu_lambda / c.position_scale))
+    `telepass.gains.scaled_controller`)."""
+    c = scaled_controller(scenario.controller, mu_lambda / scenario.controller.position_scale)
+    return Chain.of(scenario.master, scenario.slave, c, model, scenario.sample_rate,
+                    scenario.sensors.velocity, channel_delays(scenario))
 
 
 def _signed(verdict: Verdict) -> float:
@@ -167,7 +165,8 @@ def has_closed_form(scenario: Scenario) -> bool:
     eq. 6 is the undelayed chain's)."""
     c = scenario.controller
     pf = c.model_copy(update={"type": "position-force", "gains": None, "blocks": None})
-    return (np.array_equal(gain_matrix(c), gain_matrix(pf)) and c.kp > 0
+    return (c.type != "state-space" and np.array_equal(gain_matrix(c), gain_matrix(pf))
+            and c.kp > 0
             and channel_delays(scenario) == (0.0, 0.0))
 
 

@@ -28,16 +28,16 @@ MAX_REGISTER_STATES = 400  # sampled model: P-F 400 samples of round trip (0.4 s
 
 def _gain_key(scenario: Scenario) -> str:
     """The key to blame for a gain of a type not built from kp, kv, mu, lam alone."""
-    return "controller.gains" if scenario.controller.type == "gain-matrix" else \
-        "controller.blocks"
+    return {"gain-matrix": "controller.gains", "state-space": "controller.D"}.get(
+        scenario.controller.type, "controller.blocks")
 
 
 def _matrix_rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
     """Rates of a gain matrix read entry by entry: sqrt(|G_q| / M) and |G_v| / M of each
     command on each position and velocity, M the commanded device's mass."""
-    from telepass.gains import gain_matrix
+    from telepass.gains import static_gain
 
-    G = gain_matrix(scenario.controller)
+    G = static_gain(scenario.controller)
     key = _gain_key(scenario)
     out = []
     for row, device, name in ((0, scenario.master, "master.mass"),
@@ -53,8 +53,8 @@ def rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
     """The chain's rates (rad/s), each with the fields it is made of."""
     m, s, c = scenario.master, scenario.slave, scenario.controller
     mu, lam = c.position_scale, c.force_scale
-    if c.type in ("gain-matrix", "four-channel") and (c.type == "gain-matrix"
-                                                       or c.blocks is not None):
+    if c.type in ("gain-matrix", "state-space") or (c.type == "four-channel"
+                                                     and c.blocks is not None):
         return [(m.damping / m.mass, {"master.damping": m.damping, "master.mass": m.mass}),
                 (s.damping / s.mass, {"slave.damping": s.damping, "slave.mass": s.mass}),
                 *_matrix_rates(scenario)]
@@ -108,10 +108,10 @@ def check_analysable(scenario: Scenario, model: str = "continuous") -> None:
 
 
 def _check_damping(scenario: Scenario, source: str) -> None:
-    from telepass.gains import gain_matrix
+    from telepass.gains import static_gain
 
     s, c = scenario.slave, scenario.controller
-    G = gain_matrix(c)
+    G = static_gain(c)
     kp, kv = -float(G[1, 1]), -float(G[1, 3])  # the slave's own loop (c.kp, c.kv built in)
     if kp <= 0.0:  # no position loop: a wall's resonance is swept by the class itself
         return
@@ -160,7 +160,13 @@ def _check_operator_force(scenario: Scenario, source: str) -> None:
     from telepass.analysis.twoport import channel_delays
     from telepass.gains import gain_matrix
 
-    if channel_delays(scenario) == (0.0, 0.0) or gain_matrix(scenario.controller)[1, 4] == 0.0:
+    if channel_delays(scenario) == (0.0, 0.0):
+        return
+    if scenario.controller.type == "state-space":
+        raise ScenarioError(source, "channel.delay", "the frequency-domain models of a "
+                            "state-space controller are undelayed (each site's copy of its state "
+                            "sees different inputs over a delay); analyse without the delay")
+    if gain_matrix(scenario.controller)[1, 4] == 0.0:
         return
     key = {"four-channel": "controller.blocks.c3", "gain-matrix": "controller.gains"}.get(
         scenario.controller.type, "controller.type")

@@ -27,9 +27,30 @@ PORTS = (("master", 0, 0, 2), ("slave", 1, 1, 3))  # command row, own q column, 
 
 
 def local_loop(chain: Chain, port: str) -> tuple[float, float]:
-    """(K, B) of the port's own loop: F = -(K q + B v) on its own position and velocity."""
+    """(K, B) of the port's own loop: F = -(K q + B v) on its own position and velocity (a
+    state-space controller: its gains at z = 1, `telepass.gains.static_gain`)."""
     _, row, q_col, v_col = next(p for p in PORTS if p[0] == port)
     return -float(chain.G[row, q_col]), -float(chain.G[row, v_col])
+
+
+def _loop_ratio(chain: Chain, port: str, T: float):
+    """theta -> the Colgate ratio of the port's own loop: `colgate_ratio` of (K, B) for a
+    static controller; for a state-space one H(z) = -(K_q(z) + K_v(z) (1 - z^-1) / T) with
+    K(z) its transfer (`telepass.gains.transfer`), through the same rotation."""
+    K, B = local_loop(chain, port)
+    if chain.ss is None:
+        return lambda theta: colgate_ratio(theta, K, B, T)
+    from telepass.gains import transfer
+
+    _, row, q_col, v_col = next(p for p in PORTS if p[0] == port)
+
+    def ratio(theta):
+        half = 0.5 * theta
+        rot = 1j * np.exp(-1j * half)
+        Kz = transfer(chain.ss, np.exp(1j * theta))
+        H = -(Kz[row, q_col] + Kz[row, v_col] * 2.0 * np.sin(half) * rot / T)
+        return 0.5 * T * (rot * H).real / np.sin(half)
+    return ratio
 
 
 def colgate_ratio(theta: np.ndarray, K: float, B: float, T: float) -> np.ndarray:
@@ -44,15 +65,17 @@ def colgate_ratio(theta: np.ndarray, K: float, B: float, T: float) -> np.ndarray
     return 0.5 * T * (rot * H).real / np.sin(half)
 
 
-def required_damping(K: float, B: float, T: float) -> tuple[float, float]:
+def required_damping(K: float, B: float, T: float, ratio_of=None) -> tuple[float, float]:
     """(smallest passive physical damping, worst theta = wT) from the frequency form: the grid
-    maximum over (0, pi], refined between the neighbours of the grid's best point."""
+    maximum over (0, pi], refined between the neighbours of the grid's best point.
+    `ratio_of`: theta -> ratio, in place of `colgate_ratio` of (K, B)."""
+    ratio_of = ratio_of or (lambda x: colgate_ratio(x, K, B, T))
     theta = np.linspace(THETA_MIN, math.pi, N_THETA)
-    ratio = colgate_ratio(theta, K, B, T)
+    ratio = ratio_of(theta)
     i = int(np.argmax(ratio))
     best = (float(ratio[i]), float(theta[i]))
     lo, hi = theta[max(i - 1, 0)], theta[min(i + 1, N_THETA - 1)]
-    res = scipy.optimize.minimize_scalar(lambda x: -float(colgate_ratio(np.array([x]), K, B, T)[0]),
+    res = scipy.optimize.minimize_scalar(lambda x: -float(ratio_of(np.array([x]))[0]),
                                          bounds=(lo, hi), method="bounded",
                                          options={"xatol": 1e-12})
     if -res.fun > best[0]:
@@ -70,9 +93,11 @@ def sampled_passivity(chain: Chain, sample_rate: float) -> list[dict]:
     report = []
     for port, *_ in PORTS:
         K, B = local_loop(chain, port)
-        if K == 0.0 and B == 0.0:
+        ratio_of = _loop_ratio(chain, port, T)
+        if (K == 0.0 and B == 0.0 and chain.ss is None) or not np.any(
+                ratio_of(np.linspace(THETA_MIN, math.pi, N_THETA))):
             continue
-        need, theta = required_damping(K, B, T)
+        need, theta = required_damping(K, B, T, ratio_of)
         margin = damping[port] - need
         report.append({"port": port, "stiffness": K, "damping": B,
                        "required_damping": need, "physical_damping": damping[port],

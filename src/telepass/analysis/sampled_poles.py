@@ -27,6 +27,7 @@ slave's command uses F_h, as the four-channel controller's C3 does).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from typing import NamedTuple
 
@@ -96,6 +97,11 @@ def closed_loop_matrix(chain, K_e: float = 0.0, B_e: float = 0.0, human=None) ->
         Cx[2, 0] = Cx[3, 2] = 1.0 / T
         Cp[2, 0] = Cp[3, 1] = -1.0 / T
     D_f, D_b = chain.delay_samples
+    if chain.ss is not None:
+        if D_f or D_b:
+            raise NotImplementedError("sampled poles of a state-space controller over a "
+                                      "delayed channel")
+        return _state_space_matrix(chain, Phi, Gam, Cx, Cp, human)
     if D_f == D_b == 0:
         K = chain.G @ Cx, chain.G @ Cp  # F(k) = K[0] x + K[1] p
         held = human is None and chain.G[1, 4] != 0.0
@@ -109,6 +115,32 @@ def closed_loop_matrix(chain, K_e: float = 0.0, B_e: float = 0.0, human=None) ->
             M[6, :4], M[6, 4:6], M[6, 6] = K[0][0], K[1][0], -chain.G[0, 4]
         return M
     return _delayed_matrix(chain.G, Phi, Gam, np.hstack([Cx, Cp]), D_f, D_b)
+
+
+def _state_space_matrix(chain, Phi, Gam, Cx, Cp, human) -> np.ndarray:
+    """`closed_loop_matrix` of a state-space controller: X = (x, p, xc) (and, with v_m imposed
+    and F_h used, f = F_m(k-1), F_h(k) = -f): y(k) = Y X, F(k) = C xc + D y(k),
+    xc(k+1) = A xc + B y(k). On the ideal channel both sites' copies of xc are equal, so one
+    copy is the loop."""
+    A, B, C, D = chain.ss
+    n = len(A)
+    held = human is None and (np.any(D[:, 4] != 0.0) or np.any(B[:, 4] != 0.0))
+    size = 6 + n + (1 if held else 0)
+    Y = np.zeros((6, size))
+    Y[:, :4], Y[:, 4:6] = Cx, Cp
+    if held:
+        Y[4, :] = 0.0
+        Y[4, -1] = -1.0
+    F = D @ Y
+    F[:, 6:6 + n] += C
+    M = np.zeros((size, size))
+    M[:4] = Phi @ np.eye(4, size) + Gam @ F
+    M[4, 0] = M[5, 2] = 1.0
+    M[6:6 + n] = B @ Y
+    M[6:6 + n, 6:6 + n] += A
+    if held:
+        M[-1] = F[0]
+    return M
 
 
 def _delayed_matrix(G, Phi, Gam, Y, D_f: int, D_b: int) -> np.ndarray:
@@ -157,6 +189,14 @@ def closed_loop_poles(chain, K_e: float = 0.0, B_e: float = 0.0, human=None) -> 
     command uses F_h, which no built-in controller does (refused with a delay).
     """
     delayed = chain.tau_f > 0 or chain.tau_b > 0
+    if chain.ss is not None and chain.T == 0:
+        # a discrete controller has no continuous poles: the continuous model takes the exact
+        # sampled ones with the true velocity measured, as its h uses it
+        chain = dataclasses.replace(chain, T=chain.T_c, backward_difference=False,
+                                    tau_f=0.0, tau_b=0.0)
+        if delayed:
+            raise NotImplementedError("poles of a state-space controller over a delayed "
+                                      "channel")
     if human is None and delayed and chain.G[1, 4] != 0.0:
         raise NotImplementedError("poles with v_m imposed, a channel delay and F_h in the "
                                   "slave's command")

@@ -30,7 +30,7 @@ import numpy as np
 import scipy.linalg
 
 from telepass.channel import to_samples
-from telepass.controllers import gain_matrix
+from telepass.gains import state_space, static_gain, transfer
 from telepass.scenario import Controller, Device, Scenario
 
 MODELS = ("continuous", "sampled")
@@ -49,6 +49,11 @@ class Chain:
     backward_difference: bool = True  # sampled velocities: backward differences (or measured)
     tau_f: float = 0.0  # s, forward (master -> slave) delay as modelled (sampled: D_f T)
     tau_b: float = 0.0  # s, backward (slave -> master) delay as modelled (sampled: D_b T)
+    # a state-space controller's (A, B, C, D) (`telepass.gains.state_space`) and its sample
+    # period: its gains are K(z) = C (z I - A)^-1 B + D at z = e^{sT_c} in both models, and G
+    # is K(1) (`static_gain`), the constant gain the rate estimates use
+    ss: tuple | None = None
+    T_c: float = 0.0
 
     @property
     def model(self) -> str:
@@ -75,7 +80,8 @@ class Chain:
             tau_f, tau_b = (int(to_samples(d, sample_rate)) * T if d else 0.0
                             for d in (tau_f, tau_b))
         return cls(master.mass, master.damping, slave.mass, slave.damping,
-                   gain_matrix(controller), T, velocity == "backward-difference", tau_f, tau_b)
+                   static_gain(controller), T, velocity == "backward-difference", tau_f, tau_b,
+                   state_space(controller), 1.0 / sample_rate)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, model: str = "continuous") -> Chain:
@@ -112,6 +118,14 @@ def _delay(tau: float, s: np.ndarray):
     return np.exp(-s * tau) if tau > 0 else 1.0
 
 
+def gains_at(chain: Chain, s: np.ndarray) -> np.ndarray:
+    """The controller's gains at s: G (2, 6) for a static controller, K(e^{s T_c}) (2, 6, n)
+    for a state-space one."""
+    if chain.ss is None:
+        return chain.G
+    return transfer(chain.ss, np.exp(np.asarray(s, dtype=complex) * chain.T_c))
+
+
 def measurement_transfer(chain: Chain, s: np.ndarray) -> np.ndarray:
     """The controller's gains as transfers on the port variables, shape (n, 2, 6): entry
     (r, c) is G[r, c] times what measurement c is per unit of its port variable (q_m, q_s, v_m,
@@ -132,7 +146,9 @@ def measurement_transfer(chain: Chain, s: np.ndarray) -> np.ndarray:
         vel, hold = np.ones_like(s), np.ones_like(s)
     one = np.ones_like(s)
     per_column = np.stack([pos, pos, vel, vel, one, one], axis=-1)  # (n, 6)
-    out = chain.G[None, :, :] * (hold[:, None, None] * per_column[:, None, :])
+    G = gains_at(chain, s)
+    G = G[None, :, :] if G.ndim == 2 else np.moveaxis(G, -1, 0)
+    out = G * (hold[:, None, None] * per_column[:, None, :])
     db, df = _delay(chain.tau_b, s), _delay(chain.tau_f, s)
     if chain.tau_b > 0:
         out[:, 0, 1::2] *= db[:, None]
@@ -164,7 +180,7 @@ def hybrid(chain: Chain, omega: np.ndarray) -> np.ndarray:
     """
     s = 1j * np.asarray(omega, dtype=float)
     pos, vel, hold, df, db = _factors(chain, s)
-    (g00, g01, g02, g03, g04, g05), (g10, g11, g12, g13, g14, g15) = chain.G
+    (g00, g01, g02, g03, g04, g05), (g10, g11, g12, g13, g14, g15) = gains_at(chain, s)
     a0, b0 = hold * (g00 * pos + g02 * vel), hold * (g01 * pos + g03 * vel) * db
     a1, b1 = hold * (g10 * pos + g12 * vel) * df, hold * (g11 * pos + g13 * vel)
     f0, e0, f1, e1 = hold * g04, hold * g05 * db, hold * g14 * df, hold * g15
@@ -239,7 +255,7 @@ def terminated_poles(chain: Chain, K_e: float = 0.0, B_e: float = 0.0) -> np.nda
     channel delay closes no loop (the master's command only sets F_h, which no built-in slave
     command uses): a delayed chain has the poles of the undelayed one (`open_poles`).
     """
-    if chain.T > 0 or chain.tau_f > 0 or chain.tau_b > 0:
+    if chain.T > 0 or chain.tau_f > 0 or chain.tau_b > 0 or chain.ss is not None:
         from telepass.analysis.sampled_poles import open_poles
 
         return open_poles(chain, K_e, B_e)
