@@ -199,3 +199,103 @@ def test_design_refuses_operator_force_to_the_slave_over_a_delay():
                                           "channel.delay": 0.01})
     with pytest.raises(telepass.ScenarioError, match="controller.blocks.c3.*operator force"):
         design_report(sc)
+
+
+# A first-order low-pass on the force feedback (a = 0.9 per sample at 1 kHz, unit DC gain):
+# x(k+1) = a x(k) + (1 - a) F_e(k), F_m = lam x(k); the slave row is eq. (2)'s PD in D.
+A_LP = 0.9
+LOW_PASS = {"controller.type": "state-space", "controller.A": [[A_LP]],
+            "controller.B": [[0, 0, 0, 0, 0, 1 - A_LP]], "controller.C": [[0.5], [0]],
+            "controller.D": [[0, 0, 0, 0, 0, 0], [3000, -4000, 0, -80, 0, 0]]}
+
+
+def test_state_space_site_command_by_hand():
+    from telepass.sites import Packet, command, initial_state, site_parameters
+    from telepass.tdpc import resolve
+
+    sc = telepass.load_scenario("paper", LOW_PASS)
+    master, _ = site_parameters(sc, resolve(sc.tdpc, "none"))
+    s = initial_state(0.0)._replace(first=False)
+    own = Packet(0.1, 0.4, 7.7, 0.0, 0.0, 0.0)
+    other = Packet(0.07, 0.2, 3.0, 0.0, 0.0, 0.0)  # F_e = 3 N
+    # k = 0: F_m = lam x(0) = 0; x(1) = 0.9 * 0 + 0.1 * 3 = 0.3
+    s, F, _ = command(master, s, own, other)
+    assert F == 0.0 and s.xc[0] == pytest.approx(0.3)
+    # k = 1: F_m = 0.5 * 0.3 = 0.15 N; x(2) = 0.9 * 0.3 + 0.1 * 3 = 0.57
+    s, F, _ = command(master, s, own, other)
+    assert F == pytest.approx(0.15) and s.xc[0] == pytest.approx(0.57)
+    assert s.xc[1:] == (0.0, 0.0, 0.0)  # padding states stay 0
+
+
+def test_state_space_transfer_by_hand():
+    from telepass.gains import state_space, static_gain, transfer
+
+    sc = telepass.load_scenario("paper", LOW_PASS)
+    z = np.exp(1j * np.array([0.01, 0.3, np.pi]))
+    K = transfer(state_space(sc.controller), z)
+    # F_m / F_e = lam (1 - a) / (z - a); the rest is D
+    np.testing.assert_allclose(K[0, 5], 0.5 * 0.1 / (z - 0.9), rtol=1e-13)
+    np.testing.assert_array_equal(K[1, :, 0].real, [3000, -4000, 0, -80, 0, 0])
+    # at z = 1 it is P-F's gain matrix: the filter has unit DC gain
+    np.testing.assert_allclose(static_gain(sc.controller), gain_matrix(PF), atol=1e-12)
+
+
+def _static_as_state_space(G, n=2, a=0.5):
+    """G as a state-space controller with n idle states (x(k+1) = a x, C = 0)."""
+    return {"controller.type": "state-space", "controller.A": (a * np.eye(n)).tolist(),
+            "controller.B": np.zeros((n, 6)).tolist(), "controller.C": np.zeros((2, n)).tolist(),
+            "controller.D": np.asarray(G).tolist()}
+
+
+@pytest.mark.parametrize("ctype", ["position-force", "four-channel"])
+def test_a_static_state_space_controller_runs_as_its_gain_matrix(ctype):
+    sc = telepass.load_scenario("paper", {**SHORT, "controller.type": ctype})
+    ss = telepass.load_scenario("paper", {**SHORT, **_static_as_state_space(
+        gain_matrix(sc.controller))})
+    for preset in ("none", "extended"):
+        a, b = telepass.simulate(sc, preset), telepass.simulate(ss, preset)
+        for name in ("q_m", "q_s", "F_m", "F_s", "F_pas", "H"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+@pytest.mark.parametrize("model", ["continuous", "sampled"])
+def test_state_space_two_port_and_poles(model):
+    pf = telepass.load_scenario("paper")
+    ss = telepass.load_scenario("paper", _static_as_state_space(gain_matrix(pf.controller)))
+    a, b = Chain.from_scenario(pf, model), Chain.from_scenario(ss, model)
+    w = np.geomspace(0.1, 3000.0, 50)
+    np.testing.assert_allclose(hybrid(b, w), hybrid(a, w), rtol=1e-12)
+    from telepass.analysis.sampled_poles import closed_loop_poles
+
+    human = (0.0, 4.0, 20.0)
+    # the sampled model: the static chain's poles and the idle states' z = 0.5, twice
+    if model == "sampled":
+        za = np.sort_complex(np.exp(closed_loop_poles(a, 2000.0, 0.0, human) * a.T))
+        zb = np.sort_complex(np.exp(closed_loop_poles(b, 2000.0, 0.0, human) * b.T))
+        np.testing.assert_allclose(np.sort_complex(np.concatenate([za, [0.5, 0.5]])), zb,
+                                   atol=1e-9)
+
+
+def test_a_low_pass_on_force_feedback_changes_the_design():
+    # measured on this commit: the BEP bound of the 2000 N/m wall falls from P-F's 0.168 to
+    # 0.101 (continuous model) with the force feedback low-passed at a = 0.9 (17 Hz)
+    pf = design_report(telepass.load_scenario("paper"))
+    lp = design_report(telepass.load_scenario("paper", LOW_PASS))
+    assert pf["bounded_environment"]["mu_lambda_max"] == pytest.approx(0.1681, abs=1e-4)
+    assert lp["bounded_environment"]["mu_lambda_max"] == pytest.approx(0.1013, abs=1e-4)
+
+
+def test_state_space_refusals():
+    with pytest.raises(telepass.ScenarioError, match="controller.B: must be 1 rows of 6"):
+        telepass.load_scenario("paper", {**LOW_PASS, "controller.B": [[0, 1]]})
+    with pytest.raises(telepass.ScenarioError, match="controller.C: required"):
+        telepass.load_scenario("paper", {k: v for k, v in LOW_PASS.items()
+                                         if k != "controller.C"})
+    with pytest.raises(telepass.ScenarioError, match="controller.A: a state-space controller "
+                                                     "has 1 to 4 states"):
+        telepass.load_scenario("paper", _static_as_state_space(gain_matrix(PF), n=5))
+    sc = telepass.load_scenario("paper", {**LOW_PASS, "channel.delay": 0.01})
+    with pytest.raises(telepass.ScenarioError, match="controller.type.*no site split"):
+        telepass.simulate(sc, "delayed")
+    with pytest.raises(telepass.ScenarioError, match="channel.delay.*state-space"):
+        design_report(sc)

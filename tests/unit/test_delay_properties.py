@@ -25,7 +25,8 @@ def channels(draw):
         "channel.loss_model": loss_model,
         "channel.burst": draw(st.floats(1.0, 10.0)),
         "channel.order": draw(st.sampled_from(["fifo", "newest"])),
-        "controller.type": draw(st.sampled_from(["position-force", "position-position"])),
+        "controller.type": draw(st.sampled_from(["position-force", "position-position",
+                                                 "four-channel"])),
         "seed": draw(st.integers(0, 2**31)),
     }
 

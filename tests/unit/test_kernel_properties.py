@@ -29,7 +29,8 @@ DEVICES_AND_GAINS = {
 }
 chains = st.fixed_dictionaries({
     **DEVICES_AND_GAINS,
-    "controller.type": st.sampled_from(["position-force", "position-position"]),
+    "controller.type": st.sampled_from(["position-force", "position-position",
+                                        "position-position-reflected", "four-channel"]),
     "environment.segments.0.stiffness": log_uniform(10.0, 1e5),
     "environment.segments.1.stiffness": log_uniform(10.0, 1e5),
     "environment.damping": st.sampled_from([0.0, 5.0]),
@@ -148,3 +149,33 @@ channels = st.fixed_dictionaries({
 @given(chain=chains, hw=hardware, net=channels, preset=st.sampled_from(PRESET_NAMES))
 def test_kernel_agrees_with_the_slow_oracle_over_a_channel(chain, hw, net, preset):
     _agree(_scenario(chain, {**hw, **net}), preset)
+
+
+# Random user controllers: a gain matrix (the paper's P-F plus random operator-force and
+# local-loop terms) and a two-state state-space filter (a low-pass on the force feedback and
+# one on the slave's velocity estimate), against the oracle.
+filters = st.fixed_dictionaries({
+    "a_force": st.floats(0.0, 0.99), "a_velocity": st.floats(0.0, 0.99),
+    "fh_to_slave": st.floats(-1.0, 1.0), "master_damping": st.floats(0.0, 20.0),
+})
+
+
+def _user_controller(f, state_space):
+    kp, kv, mu, lam = 4000.0, 80.0, 0.75, 0.5
+    if not state_space:
+        return {"controller.type": "gain-matrix", "controller.gains": [
+            [0.0, 0.0, -f["master_damping"], 0.0, 0.0, lam],
+            [kp * mu, -kp, 0.0, -kv, f["fh_to_slave"], 0.0]]}
+    a, b = f["a_force"], f["a_velocity"]
+    return {"controller.type": "state-space",
+            "controller.A": [[a, 0.0], [0.0, b]],
+            "controller.B": [[0, 0, 0, 0, 0, 1 - a], [0, 0, 0, 1 - b, 0, 0]],
+            "controller.C": [[lam, 0.0], [0.0, -kv]],
+            "controller.D": [[0, 0, -f["master_damping"], 0, 0, 0],
+                             [kp * mu, -kp, 0, 0, f["fh_to_slave"], 0]]}
+
+
+@given(f=filters, state_space=st.booleans(), hw=hardware, net=channels,
+       preset=st.sampled_from(SINGLE_BALANCE))
+def test_user_controllers_agree_with_the_slow_oracle(f, state_space, hw, net, preset):
+    _agree(_scenario(_user_controller(f, state_space), {**hw, **net}), preset)
