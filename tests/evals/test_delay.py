@@ -23,14 +23,25 @@ def _verdicts(r):
 
 def test_without_tdpc_delay_destabilises_the_fd_designed_chain():
     # P-F: the 450 N/m wall is inside the FD-guaranteed set (eq. 5, 6) without delay; 25 ms
-    # one way makes it bounce. P-P: it diverges from 25 ms on.
+    # one way makes it bounce. P-P (the usual coupling on position and velocity differences):
+    # it does not reach the wall at 10 and 25 ms and diverges at 50-250 ms; at 500 ms the
+    # coupling is slow enough that it stays bounded (still generating 1.1 J). The earlier
+    # P-P, which reflected the slave's absolute damping (now `position-position-reflected`),
+    # diverged from 25 ms on.
     assert _verdicts(_run("none", 0.0))[0] == "stable"
     assert _verdicts(_run("none", 0.01))[0] == "stable"
     for delay in (0.025, 0.05, 0.1):
         assert _verdicts(_run("none", delay))[0] == "bouncing", delay
-    assert _verdicts(_run("none", 0.01, "position-position")) == ["no-contact", "no-contact"]
-    for delay in (0.025, 0.05, 0.1, 0.25, 0.5):
+    assert _verdicts(_run("none", 0.0, "position-position")) == ["stable", "stable"]
+    for delay in (0.01, 0.025):
         r = _run("none", delay, "position-position")
+        assert _verdicts(r) == ["no-contact", "no-contact"], delay
+    for delay in (0.05, 0.1, 0.25):
+        assert _run("none", delay, "position-position").diverged, delay
+    late = _run("none", 0.5, "position-position")
+    assert not late.diverged and late.metrics["passivity_margin_min"] < -0.5
+    for delay in (0.025, 0.5):
+        r = _run("none", delay, "position-position-reflected")
         assert r.diverged and _verdicts(r) == ["diverged", "diverged"], delay
 
 
@@ -43,7 +54,7 @@ def test_the_per_port_presets_keep_the_chain_passive_at_every_delay(controller, 
         assert not r.diverged, delay
         unpaid = m["unpaid_energy"]["master"] + m["unpaid_energy"]["slave"]
         # what the controllers could not pay stays below 1 mJ over the 15 s run (P-F at most
-        # 2.4e-5 J, P-P 3.5e-4 J on this commit), against joules without TDPC
+        # 2.4e-5 J, P-P 1.0e-4 J on this commit), against joules without TDPC
         assert unpaid < 1e-3, (delay, unpaid)
         assert m["passivity_margin_min"] > -1e-3, delay
         if preset == "delayed":
@@ -59,12 +70,15 @@ def test_negative_control_the_papers_single_balance_is_not_enough_under_delay():
     assert standard.metrics["passivity_margin_min"] < -0.1
     assert delayed.metrics["passivity_margin_min"] > -1e-4
     # P-P with a firmer grip (200 N/m) on 2000 N/m walls, 50 ms: the extended balance bounces
-    # in both segments where `delayed` is stable
+    # in both segments and generates 135 J; `delayed` neither bounces nor generates more than
+    # a few tens of uJ (stable / decaying on this commit)
     grip = {"human.stiffness": 200.0, "environment.segments.0.stiffness": 2000.0}
     extended = _run("extended", 0.05, "position-position", **grip)
     per_port = _run("delayed", 0.05, "position-position", **grip)
     assert _verdicts(extended) == ["bouncing", "bouncing"]
-    assert _verdicts(per_port) == ["stable", "stable"]
+    assert extended.metrics["passivity_margin_min"] < -10.0
+    assert not UNSTABLE & set(_verdicts(per_port)), _verdicts(per_port)
+    assert per_port.metrics["passivity_margin_min"] > -1e-4
 
 
 def test_drift_compensation_pulls_the_slave_back_to_the_delayed_master():
