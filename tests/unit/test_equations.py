@@ -35,9 +35,10 @@ def test_eq2_position_force():
     assert F_s == pytest.approx(4.0)
 
 
-def test_position_position_reflects_the_slave_coupling_force():
-    # Same slave PD as eq. (2): F_s = 4 N (see above); F_m = -lam F_s = -2 N
-    G = gain_matrix(PF.model_copy(update={"type": "position-position"}))
+def test_reflected_position_position_reflects_the_slave_coupling_force():
+    # Same slave PD as eq. (2): F_s = 4 N (see above); F_m = -lam F_s = -2 N (the usual
+    # position-position: tests/unit/test_controller_types.py)
+    G = gain_matrix(PF.model_copy(update={"type": "position-position-reflected"}))
     F_m, F_s = controller_forces(G, 0.1, 0.07, 9.9, 0.2, 7.7, 3.0)
     assert F_s == pytest.approx(4.0)
     assert F_m == pytest.approx(-2.0)

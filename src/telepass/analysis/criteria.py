@@ -258,8 +258,8 @@ def wall_class_minimum(h: np.ndarray, omega: np.ndarray, ke_max: float,
         else:
             k_at = np.where(better, fixed, k_at)
             b_at = np.where(better, b_lo + t * (b_hi - b_lo), b_at)
-    pole = -1.0 / h[..., 1, 1]
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"):  # h22 = 0 (the four-channel default's): no pole
+        pole = -1.0 / h[..., 1, 1]
         inside = ((pole.real >= b_lo) & (pole.real <= b_hi) & (pole.imag <= 0.0)
                   & (pole.imag >= X) & (h[..., 0, 1] * h[..., 1, 0] != 0))
     best = np.where(inside, -np.inf, best)

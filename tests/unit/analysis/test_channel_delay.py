@@ -87,8 +87,8 @@ def test_delayed_discrete_poles_solve_the_characteristic_equation(position_posit
                                 "sampled")
     M = closed_loop_matrix(chain, 2000.0, 0.0, HUMAN)
     # P-F: the master uses F_e of 5 samples ago, the slave q_m of 3: 5 + 3 register states;
-    # P-P: the master uses q_s and v_s (2 x 5), the slave q_m (3)
-    registers = 2 * 5 + 3 if position_position else 5 + 3
+    # P-P: the master uses q_s and v_s (2 x 5), the slave q_m and v_m (2 x 3)
+    registers = 2 * 5 + 2 * 3 if position_position else 5 + 3
     assert M.shape == (6 + registers, 6 + registers)
     z_all = np.linalg.eigvals(M)
     z_all = z_all[np.abs(z_all) > 0.05]  # the dynamic ones (the rest: the registers' zeros)

@@ -60,11 +60,17 @@ def test_position_position_has_a_master_loop():
     sc = telepass.load_scenario(PAPER, {"controller.type": "position-position",
                                         "master.damping": 10.0})
     chain = Chain.from_scenario(sc)
-    # F_m = -lam F_s contains lam Kp mu q_m: a spring of 0.5 * 4000 * 0.75 = 1500 N/m
-    assert local_loop(chain, "master") == pytest.approx((1500.0, 0.0))
+    # F_m = -lam F_s contains lam Kp mu q_m and lam Kv mu v_m: a spring of
+    # 0.5 * 4000 * 0.75 = 1500 N/m and a damper of 0.5 * 80 * 0.75 = 30 Ns/m
+    assert local_loop(chain, "master") == pytest.approx((1500.0, 30.0))
     master = sampled_passivity(chain, 1000.0)[0]
     assert master["port"] == "master"
-    assert master["required_damping"] == pytest.approx(0.75, abs=1e-9)  # K T / 2
+    assert master["required_damping"] == pytest.approx(30.75, abs=1e-9)  # K T / 2 + |B|
+    assert master["passive"] is False and master["margin"] == pytest.approx(-20.75, abs=1e-9)
+    # the reflected form has no master damper: K T / 2 = 0.75 Ns/m against 10
+    sc = sc.model_copy(update={"controller": sc.controller.model_copy(
+        update={"type": "position-position-reflected"})})
+    master = sampled_passivity(Chain.from_scenario(sc), 1000.0)[0]
     assert master["passive"] is True and master["margin"] == pytest.approx(9.25, abs=1e-9)
 
 
