@@ -299,3 +299,47 @@ def test_state_space_refusals():
         telepass.simulate(sc, "delayed")
     with pytest.raises(telepass.ScenarioError, match="channel.delay.*state-space"):
         design_report(sc)
+
+
+USER_TYPES = {
+    "four-channel": {"controller.type": "four-channel"},
+    "gain-matrix": {"controller.type": "gain-matrix",
+                    "controller.gains": [[0, 0, -5.0, 0, 0, 0.5], [3000, -4000, 0, -80, 0.3, 0]]},
+    "state-space": LOW_PASS,
+}
+
+
+@pytest.mark.parametrize("name", list(USER_TYPES))
+def test_every_type_runs_the_presets_design_sweep_and_complementarity(name, tmp_path):
+    from telepass.complementarity import complementarity
+
+    sc = telepass.load_scenario("paper", {**SHORT, **USER_TYPES[name]})
+    for preset in ("none", "standard", "extended-full", "extended", "extended-conservative"):
+        assert not telepass.simulate(sc, preset).diverged, preset
+    for model in ("continuous", "sampled"):
+        report = telepass.design(sc, model=model)
+        assert report["model"] == model and report["sampled_passivity"]
+    ds = telepass.sweep(sc, {"environment.segments.0.stiffness": [450.0, 900.0]},
+                        tdpc=["none", "extended"])
+    assert ds.sizes["tdpc"] == 2
+    out = complementarity(sc, ke=[450.0, 2000.0], mu_lambda=[0.375])
+    assert out["mu_lambda"] == pytest.approx(0.375)
+    assert len(out["per_ke"]) == 2
+
+
+def _flat(d, prefix=""):
+    if isinstance(d, dict):
+        return {k2: v2 for k, v in d.items() for k2, v2 in _flat(v, f"{prefix}.{k}").items()}
+    if isinstance(d, list):
+        return {k2: v2 for i, v in enumerate(d) for k2, v2 in _flat(v, f"{prefix}.{i}").items()}
+    return {prefix: d}
+
+
+def test_the_four_channel_matrix_as_gains_differs_from_it_only_in_the_mu_lambda_searches():
+    # the default's C3 = 1/lam sits in the slave row: a matrix scales its master row only
+    sc = telepass.load_scenario("paper", {"controller.type": "four-channel"})
+    a, b = _flat(design_report(sc)), _flat(design_report(_as_gain_matrix(sc)))
+    assert {k for k in a if a[k] != b[k]} <= {".absolute_stability.mu_lambda_max",
+                                             ".bounded_environment.mu_lambda_max",
+                                             ".bounded_impedance_stability.mu_lambda_max"}
+    assert a[".transparency.ratio_low"] == b[".transparency.ratio_low"]
