@@ -63,3 +63,29 @@ def test_fd_transparency_agrees(model):
     # bandwidth of the transmitted impedance, Hz: 1.30 (P-F), 1.41 (P-P), 1.78 (4C)
     assert ratio["P-F"]["bandwidth_hz"] < ratio["P-P"]["bandwidth_hz"] < \
         ratio["4C"]["bandwidth_hz"]
+
+
+LOW_PASS = {"controller.type": "state-space", "controller.A": [[0.9]],
+            "controller.B": [[0, 0, 0, 0, 0, 0.1]], "controller.C": [[0.5], [0]],
+            "controller.D": [[0, 0, 0, 0, 0, 0], [3000, -4000, 0, -80, 0, 0]]}
+DAMPED = {"controller.type": "gain-matrix",
+          "controller.gains": [[0, 0, -5.0, 0, 0, 0.5], [3000, -4000, 0, -80, 0, 0]]}
+
+
+def test_user_controllers_trade_transparency_as_expected(segments):
+    # state-space: P-F with its force feedback low-passed (a = 0.9 per sample, 17 Hz): the
+    # same free-space tracking (4.9 mm), but the 2000 N/m wall bounces harder (force error
+    # 4.12 N against P-F's 2.58 N): the filter's lag is the delay a passive chain cannot have.
+    # gain-matrix: P-F plus 5 Ns/m of damping on the master's own velocity: no bounce on the
+    # 2000 N/m wall (force error 1.13 N) at twice the force felt in free space (2.15 N
+    # against 1.02 N).
+    lp = telepass.simulate(telepass.load_scenario("paper", LOW_PASS), "none").metrics["segments"]
+    dm = telepass.simulate(telepass.load_scenario("paper", DAMPED), "none").metrics["segments"]
+    pf = segments["P-F"]
+    assert lp[0]["free"]["position_tracking_rms"] == pytest.approx(
+        pf[0]["free"]["position_tracking_rms"], rel=0.01)
+    assert lp[1]["contact"]["force_tracking_rms"] == pytest.approx(4.12, rel=0.02)
+    assert [s["verdict"] for s in dm] == ["stable", "stable"]
+    assert dm[1]["contact"]["force_tracking_rms"] == pytest.approx(1.13, rel=0.02)
+    assert dm[0]["free"]["felt_force_rms"] == pytest.approx(2.15, rel=0.02)
+    assert pf[0]["free"]["felt_force_rms"] == pytest.approx(1.02, rel=0.02)
