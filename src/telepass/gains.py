@@ -23,7 +23,7 @@ def gain_matrix(controller: Controller) -> np.ndarray:
     position-force, eq. (2): F_m = lam F_e,  F_s = Kp (mu q_m - q_s) - Kv v_s.
     position-position: the coupling on the position and velocity differences,
     F_s = Kp (mu q_m - q_s) + Kv (mu v_m - v_s),  F_m = -lam F_s.
-    position-position-reflected (telepass < 0.x's position-position): eq. (2)'s slave PD, with
+    position-position-reflected (earlier versions' position-position): eq. (2)'s slave PD, with
     the slave's absolute damping -Kv v_s, and F_m = -lam F_s.
     four-channel: `four_channel_blocks`, `four_channel_matrix`.
     gain-matrix: `controller.gains` as given.
