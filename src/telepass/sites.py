@@ -11,7 +11,9 @@ sees the other's measurement of the same sample (as one controller computing bot
 2. `command`: from its own packet and the newest packet received from the other site, the site
    updates its balance (eq. 8 / 10 / 15 and the Section V-B strategies), computes its command
    from its row of the controller's gain matrix and its modulated damper (eq. 16), and holds
-   the saturated force over the next period.
+   the saturated force over the next period. A state-space controller adds its C row on the
+   site's own copy of the controller state, which the site then updates from the same view
+   (its own packet and the received one): on the ideal channel both copies are equal.
 
 Both sites keep the same single balance from the same increments, so on the ideal channel
 their copies are equal bit for bit; over a delayed channel each balances what it knows.
@@ -67,8 +69,9 @@ class SiteParams(NamedTuple):
     drift_gain: float  # 1/s, per-port slave: pull of its reference back to the master
     sensitivity: float  # N s/m, per-port slave: g_q T + g_v of its row (`ports.slave_correction`)
     rx_scale: float  # energy received from the other site, in this site's units (eq. 15)
-    # state-space controller (`telepass.gains.state_space`, padded with zeros to MAX_ORDER
-    # states): `gains` is this site's row of D, and each site keeps its own copy of the state
+    # state-space controller (`telepass.gains.state_space`, padded with zeros to
+    # `telepass.scenario.MAX_ORDER` = 4 states, the sizes below and in `state_update`,
+    # `site_from_row`): `gains` is this site's row of D; each site keeps its copy of the state
     stateful: bool = False
     ss_A: tuple = (0.0,) * 16  # A, row by row (4 x 4)
     ss_B: tuple = (0.0,) * 24  # B, row by row (4 x 6)

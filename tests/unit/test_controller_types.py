@@ -343,3 +343,19 @@ def test_the_four_channel_matrix_as_gains_differs_from_it_only_in_the_mu_lambda_
                                              ".bounded_environment.mu_lambda_max",
                                              ".bounded_impedance_stability.mu_lambda_max"}
     assert a[".transparency.ratio_low"] == b[".transparency.ratio_low"]
+
+
+def test_the_sites_padding_is_max_order():
+    from telepass.scenario import MAX_ORDER
+    from telepass.sites import SiteParams, SiteState, site_from_row, site_row
+
+    defaults = SiteParams._field_defaults
+    assert len(defaults["ss_A"]) == MAX_ORDER**2 and len(defaults["ss_B"]) == MAX_ORDER * 6
+    assert len(defaults["ss_C"]) == MAX_ORDER == len(SiteState._field_defaults["xc"])
+    # a state-space site survives the batch's row form
+    from telepass.sites import site_parameters
+    from telepass.tdpc import resolve
+
+    sc = telepass.load_scenario("paper", LOW_PASS)
+    for p in site_parameters(sc, resolve(sc.tdpc, "extended")):
+        assert tuple(site_from_row(site_row(p))) == tuple(p)
