@@ -1,0 +1,22 @@
+"""Real time: the sites' per-sample step, packets as bytes, devices, and a UDP loopback.
+
+- `Site`, `MasterSite`, `SlaveSite` (`telepass.realtime.site`): one `sense` / `command` per
+  sample, calling the offline kernel's compiled block functions; `Limits` (watchdog, force and
+  velocity limits, non-finite measurements refused).
+- `telepass.realtime.codec`: the datagram layout, `Sender`, `Receiver` (rejects and counts
+  truncated, bad-checksum, wrong-version and stale datagrams).
+- `Device`, `Measurement`, `SimulatedDevice`, `HapticDeviceAdapter`
+  (`telepass.realtime.devices`).
+- `rehearse`, `replay` (`telepass.realtime.rehearse`): the step API in process, equal to
+  `telepass.simulate` bit for bit; the offline kernel over a recorded arrival pattern.
+- `telepass.realtime.loopback`: the two sites as two processes over UDP on 127.0.0.1 at 1 kHz
+  (`telepass loopback`).
+"""
+
+from telepass.realtime.devices import Device, HapticDeviceAdapter, Measurement, SimulatedDevice
+from telepass.realtime.rehearse import InProcessChannel, rehearse, replay
+from telepass.realtime.site import Command, Limits, MasterSite, Site, SlaveSite
+
+__all__ = ["Command", "Device", "HapticDeviceAdapter", "InProcessChannel", "Limits",
+           "MasterSite", "Measurement", "SimulatedDevice", "Site", "SlaveSite", "rehearse",
+           "replay"]

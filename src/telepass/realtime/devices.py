@@ -1,0 +1,195 @@
+"""Devices a site drives: the protocol, the scenario's simulated device, a hardware skeleton.
+
+A `Device` is what one site's loop talks to once per sample:
+
+    m = device.read()        # at the sample instant: Measurement(q, v, F, noise)
+    device.write(force)      # the actuator force to hold until the next write [N]
+    device.advance()         # the period passes (a simulated device integrates it; a real
+                             # one returns at once: time passes by itself)
+    device.now_ns()          # the device's clock, monotonic nanoseconds
+
+`SimulatedDevice` is one half of the offline plant: the master with the scenario's operator
+(spring-damper to its set-point), or the slave with its environment (walls). It calls the
+offline kernel's own compiled RK4 period (`telepass.kernel._rk4_period`) on the full plant
+state with the other device's force set to zero, and keeps only its own half (inside a period
+the two devices do not interact: each one's acceleration depends on its own port force and
+held actuator force only). So two simulated devices reproduce `telepass.simulate` bit for bit.
+
+`HapticDeviceAdapter` is the skeleton of an adapter for a real 1-DOF haptic device; no vendor
+SDK is a dependency. Fill in the four methods with the SDK's calls.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+from numba import njit
+
+from telepass.kernel import DIVERGENCE_LIMIT, N_STATE, Plant, _port_forces, _rk4_period
+from telepass.setpoints import setpoint_stage
+
+
+class Measurement(NamedTuple):
+    """What a device reports at a sample: position [m], velocity [m/s] (nan: not measured; the
+    site then differentiates q), port force [N] (F_h at the master, F_e at the slave), and the
+    force sensor's noise [N] a simulation adds (0 on hardware: the sensor has its own)."""
+
+    q: float
+    v: float = math.nan
+    F: float = 0.0
+    noise: float = 0.0
+
+
+@runtime_checkable
+class Device(Protocol):
+    """One site's device, read and written once per sample."""
+
+    def read(self) -> Measurement: ...
+
+    def write(self, force: float) -> None: ...
+
+    def advance(self) -> None: ...
+
+    def now_ns(self) -> int: ...
+
+
+def monotonic_ns() -> int:
+    """The system-wide monotonic clock (the same in every process of the machine)."""
+    return time.clock_gettime_ns(time.CLOCK_MONOTONIC)
+
+
+@njit(cache=True)
+def _plant(f, human, starts, stiffnesses):
+    return Plant(f[0], f[1], f[2], f[3], f[4], f[5], human, f[6], f[7], starts, stiffnesses)
+
+
+@njit(cache=True)
+def _read(x, xd, k, rate, f, human, starts, stiffnesses, out):
+    plant = _plant(f, human, starts, stiffnesses)
+    F_h, F_e = _port_forces(k / rate, x[0], x[1], x[2], x[3], plant, xd[0], xd[1])
+    out[0], out[1] = F_h, F_e
+
+
+@njit(cache=True)
+def _advance(x, xd, k, n_sub, rate, f, human, starts, stiffnesses, sp, F_m, F_s):
+    plant = _plant(f, human, starts, stiffnesses)
+    xd[0], xd[1] = _rk4_period(k, 1.0 / rate, n_sub, x, plant, sp, rate, xd[0], xd[1], F_m, F_s)
+
+
+@njit(cache=True)
+def _start(xd, sp, human, n_sub, rate):
+    xd[0], xd[1] = setpoint_stage(sp, human, 0, n_sub, rate)
+
+
+class SimulatedDevice:
+    """The master (with the operator) or the slave (with the environment) of a scenario."""
+
+    def __init__(self, plant: Plant, setpoints: np.ndarray | None, n_sub: int,
+                 sample_rate: float, master: bool, noise: np.ndarray | None = None,
+                 clock=monotonic_ns):
+        self.master = master
+        self.rate = float(sample_rate)
+        self.n_sub = int(n_sub)
+        self.sp = setpoints
+        self.noise = noise  # this sensor's noise per sample, or None
+        self._f = np.array([plant.master_mass, plant.master_damping, plant.slave_mass,
+                            plant.slave_damping, plant.q_m0, plant.q_s0, plant.wall_position,
+                            plant.wall_damping])
+        self._arrays = (np.ascontiguousarray(plant.human, dtype=float),
+                        np.ascontiguousarray(plant.starts, dtype=float),
+                        np.ascontiguousarray(plant.stiffnesses, dtype=float))
+        self.x = np.zeros(N_STATE)
+        self.x[0], self.x[2] = plant.q_m0, plant.q_s0
+        self._rest = self.x.copy()
+        self.xd = np.zeros(2)
+        _start(self.xd, self.sp, self._arrays[0], self.n_sub, self.rate)
+        self._forces = np.zeros(2)
+        self.k = 0
+        self.force = 0.0
+        self.now_ns = clock
+
+    @classmethod
+    def from_scenario(cls, scenario, master: bool, n_sub: int | None = None,
+                      setpoints: bool = True) -> SimulatedDevice:
+        """This scenario's device (`setpoints`: the set-point table the offline run uses)."""
+        from telepass.setpoints import setpoint_table
+        from telepass.simulate import force_noise, plant, run_substeps
+
+        n_sub = n_sub or run_substeps(scenario)
+        sp = (setpoint_table(scenario.human.setpoint, float(scenario.sample_rate),
+                             scenario.n_samples, n_sub) if setpoints else None)
+        noise = force_noise(scenario)
+        return cls(plant(scenario), sp, n_sub, float(scenario.sample_rate), master,
+                   noise[0 if master else 1] if noise.shape[1] else None)
+
+    @property
+    def position(self) -> float:
+        return float(self.x[0] if self.master else self.x[2])
+
+    @property
+    def velocity(self) -> float:
+        return float(self.x[1] if self.master else self.x[3])
+
+    @property
+    def work(self) -> tuple[float, float]:
+        """Work of (actuator, operator) at the master, (actuator, environment) at the slave."""
+        x = self.x
+        return (float(x[4]), float(x[6])) if self.master else (float(x[5]), float(x[7]))
+
+    def diverged(self) -> bool:
+        """The offline kernel's divergence test on this device's state."""
+        q, v = self.position, self.velocity
+        return not (math.isfinite(q) and math.isfinite(v)) or max(abs(q), abs(v)) > \
+            DIVERGENCE_LIMIT
+
+    def read(self) -> Measurement:
+        _read(self.x, self.xd, self.k, self.rate, self._f, *self._arrays, self._forces)
+        noise = 0.0 if self.noise is None else float(self.noise[self.k])
+        return Measurement(self.position, self.velocity,
+                           float(self._forces[0 if self.master else 1]), noise)
+
+    def write(self, force: float) -> None:
+        self.force = float(force)
+
+    def advance(self) -> None:
+        F_m, F_s = (self.force, 0.0) if self.master else (0.0, self.force)
+        x = self.x
+        _advance(x, self.xd, self.k, self.n_sub, self.rate, self._f, *self._arrays, self.sp,
+                 F_m, F_s)
+        other = slice(2, 4) if self.master else slice(0, 2)
+        x[other] = self._rest[other]  # the other half stays at rest: it is not this device
+        x[5 if self.master else 4] = 0.0
+        x[7 if self.master else 6] = 0.0
+        self.k += 1
+
+
+class HapticDeviceAdapter:
+    """Skeleton of a real 1-DOF haptic device (fill in with the vendor SDK's calls).
+
+    Units at this boundary are the scenario's: m, m/s, N. Keep every call non-blocking and
+    well under the sample period; the site's safety layer (`telepass.realtime.Limits`) refuses
+    non-finite readings and bounds the force, but the device's own limits stay on.
+    """
+
+    def __init__(self, axis: int = 0, sign: float = 1.0):
+        self.axis, self.sign = axis, sign  # which SDK axis is the 1-DOF motion, its direction
+        # e.g. Force Dimension: dhd.open(); OpenHaptics: hdInitDevice(HD_DEFAULT_DEVICE)
+
+    def read(self) -> Measurement:
+        # q = sign * sdk.get_position()[axis]; v = sign * sdk.get_velocity()[axis] (or nan);
+        # F = sign * force sensor reading (or nan if the device has none: then the controller
+        # must not use it)
+        raise NotImplementedError("HapticDeviceAdapter.read: call the device SDK here")
+
+    def write(self, force: float) -> None:
+        # sdk.set_force(axis, sign * force)
+        raise NotImplementedError("HapticDeviceAdapter.write: call the device SDK here")
+
+    def advance(self) -> None:
+        """Nothing to integrate: the real device moves by itself."""
+
+    def now_ns(self) -> int:
+        return monotonic_ns()  # or the SDK's servo clock, if the loop runs in its callback

@@ -1,0 +1,186 @@
+"""A site of the chain as a real-time loop runs it: one `step` per sample, packets as bytes.
+
+    site = MasterSite(scenario, tdpc="extended")    # or SlaveSite
+    m = device.read()
+    datagram = site.sense(m)          # phase 1: this sample's packet, bytes for the other site
+    site.receive(data)                # every datagram the other site sent that has arrived
+    cmd = site.command()              # phase 2: the force to hold over the next period
+    device.write(cmd.force)
+
+`sense` and `command` call `telepass.sites.sense` / `command`, the compiled functions the
+offline kernel composes (through `telepass.realtime.step`): there is no second implementation
+of the controller or of the TDPC. On the ideal channel both sites sense, exchange, then command
+(each sees the other's packet of the same sample); over a delayed channel `step` does the three
+in one call.
+
+Safety (`Limits`): a watchdog (no new packet from the other site for `watchdog` seconds: zero
+force, reported), a force limit and a velocity limit per device, and a measurement that is not
+finite never reaches the actuator (the sample is refused, counted, and the force is zero). The
+defaults are off, as the offline kernel runs; a hardware user sets them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from telepass.realtime.codec import DEFAULT_WINDOW, Receiver, Sender
+from telepass.realtime.devices import Measurement
+from telepass.realtime.step import command_into, sense_into, state_of, state_row
+from telepass.sites import SiteParams, at_rest, initial_state, quantise, site_parameters, site_row
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Per-device safety limits; math.inf (or None for the watchdog): off."""
+
+    max_force: float = math.inf  # N, |force| written to the device
+    max_velocity: float = math.inf  # m/s, beyond it: zero force
+    watchdog: float | None = None  # s without a new packet from the other site: zero force
+
+
+class Command(NamedTuple):
+    """What `command` decided at one sample."""
+
+    force: float  # N, written to the device (after the safety layer)
+    F: float  # N, the controller's command before its passivity controller
+    F_pas: float  # N, the passivity controller's part
+    F_held: float  # N, the saturated sum the offline kernel holds
+    held: int  # sample of the other site's packet used (-1: none yet)
+    safe: str  # "" or why the force was replaced: watchdog, velocity, non-finite
+
+
+@dataclass
+class Events:
+    """Counts and first samples of the safety layer's interventions."""
+
+    watchdog: int = 0
+    velocity: int = 0
+    nonfinite: int = 0
+    force_limited: int = 0
+    first: dict = field(default_factory=dict)  # reason -> first sample
+
+    def add(self, reason: str, k: int) -> None:
+        setattr(self, reason.replace("-", ""), getattr(self, reason.replace("-", "")) + 1)
+        self.first.setdefault(reason, k)
+
+
+class Site:
+    """One site: its parameters, state, sender and receiver, and the safety layer."""
+
+    def __init__(self, params: SiteParams, q0_measured: float, other_q0_measured: float,
+                 limits: Limits = Limits(), window: int = DEFAULT_WINDOW):
+        self.params = params
+        self.master = bool(params.is_master)
+        self.limits = limits
+        self._row = site_row(params)
+        self._state = state_row(initial_state(q0_measured))
+        self.sender = Sender(window=window, from_master=self.master)
+        self.receiver = Receiver(initial=tuple(float(v) for v in at_rest(other_q0_measured)))
+        self.events = Events()
+        self.k = 0  # the current sample
+        self._meas = np.zeros(4)
+        self._own = np.zeros(8)
+        self._other = np.zeros(8)
+        self._out = np.zeros(3)
+        self._refused = False
+        self._last_new = 0  # sample at which a new packet of the other site was last held
+        rate = float(params.sample_rate)
+        self._watchdog = (None if limits.watchdog is None
+                          else max(1, math.ceil(limits.watchdog * rate)))
+
+    @classmethod
+    def from_scenario(cls, scenario, master: bool, tdpc: str | None = None,
+                      limits: Limits = Limits(), window: int = DEFAULT_WINDOW) -> Site:
+        from telepass.tdpc import resolve
+
+        options = resolve(scenario.tdpc, tdpc)
+        params = site_parameters(scenario, options)[0 if master else 1]
+        r = scenario.sensors.position_resolution
+        qm0 = float(quantise(scenario.master.initial_position, r))
+        qs0 = float(quantise(scenario.slave.initial_position, r))
+        return cls(params, qm0 if master else qs0, qs0 if master else qm0, limits, window)
+
+    @property
+    def state(self):
+        """The `telepass.sites.SiteState` after the last command."""
+        return state_of(self._state)
+
+    @property
+    def packet(self) -> tuple:
+        """This sample's own packet (the `telepass.sites.Packet` fields)."""
+        return tuple(float(v) for v in self._own)
+
+    def sense(self, m: Measurement, tick: int | None = None) -> bytes | None:
+        """Phase 1: this sample's packet from the device's measurement, as the datagram to send
+        now (None when the measurement was refused: not finite)."""
+        p = self.params
+        if not (math.isfinite(m.q) and math.isfinite(m.F) and math.isfinite(m.noise)
+                and (math.isfinite(m.v) or not p.velocity_measured)):
+            self._refused = True
+            self.events.add("non-finite", self.k)
+            return None
+        self._refused = False
+        meas = self._meas
+        meas[0], meas[1], meas[2], meas[3] = m.q, m.v if math.isfinite(m.v) else 0.0, m.F, m.noise
+        sense_into(self._row, self._state, meas, self._own)
+        self.sender.record(self.k, self.packet)
+        return self.sender.datagram(self.k, self.k if tick is None else tick)
+
+    def receive(self, data: bytes) -> None:
+        """A datagram from the other site (checked; bad ones are counted and dropped)."""
+        self.receiver.receive(data)
+
+    def command(self) -> Command:
+        """Phase 2: the force to hold until the next sample, from the newest packet held."""
+        k = self.k
+        self.k += 1
+        held_before = self.receiver.held_sample
+        other = self.receiver.held()
+        held = self.receiver.held_sample
+        if held != held_before:
+            self._last_new = k
+        if self._refused:  # no packet of its own this sample: hold nothing, command nothing
+            last = self.sender.payloads[-1] if self.sender.payloads else self.receiver.initial
+            self.sender.record(k, last[:3] + (0.0, 0.0, 0.0) + last[6:])  # a hold, no energy
+            return Command(0.0, math.nan, math.nan, math.nan, held, "non-finite")
+        o = self._other
+        for i in range(8):
+            o[i] = other[i]
+        command_into(self._row, self._state, self._own, o, self._out)
+        F, F_pas, F_held = (float(v) for v in self._out)
+        force, safe = F_held, ""
+        lim = self.limits
+        if self._watchdog is not None and k - self._last_new > self._watchdog:
+            force, safe = 0.0, "watchdog"
+        elif abs(self._own[1]) > lim.max_velocity:
+            force, safe = 0.0, "velocity"
+        elif not math.isfinite(force):
+            force, safe = 0.0, "non-finite"
+        if safe:
+            self.events.add(safe, k)
+        elif abs(force) > lim.max_force:
+            force = math.copysign(lim.max_force, force)
+            self.events.add("force_limited", k)
+        return Command(force, F, F_pas, F_held, held, safe)
+
+    def step(self, m: Measurement, arrived: list[bytes] = ()) -> tuple[Command, bytes | None]:
+        """sense, receive `arrived`, command in one call (the other site's packet of this
+        sample is not waited for: for a delayed channel)."""
+        data = self.sense(m)
+        for d in arrived:
+            self.receive(d)
+        return self.command(), data
+
+
+def MasterSite(scenario, tdpc: str | None = None, **kwargs) -> Site:  # noqa: N802
+    """The master site of a scenario (`Site.from_scenario`)."""
+    return Site.from_scenario(scenario, True, tdpc, **kwargs)
+
+
+def SlaveSite(scenario, tdpc: str | None = None, **kwargs) -> Site:  # noqa: N802
+    """The slave site of a scenario (`Site.from_scenario`)."""
+    return Site.from_scenario(scenario, False, tdpc, **kwargs)
