@@ -38,6 +38,8 @@ import zlib
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+import numpy as np
+
 VERSION = 1
 MAGIC = b"TP"
 DEFAULT_WINDOW = 48
@@ -65,16 +67,16 @@ class Decoded(NamedTuple):
     sample: int
     payload: tuple  # 8 floats (the Packet fields)
     sums: tuple  # 3 floats
-    window: tuple  # 3 W floats, newest first
+    window: np.ndarray  # (W, 3): (dH, dK, dR) of samples sample-1, ..., sample-W
 
 
 def encode(flags: int, seq: int, tick: int, sample: int = 0, payload: tuple = (),
-           sums: tuple = (), window: tuple = (), version: int = VERSION) -> bytes:
-    """One datagram; a heartbeat (no PAYLOAD flag) needs no payload."""
+           sums: tuple = (), window: bytes = b"", version: int = VERSION) -> bytes:
+    """One datagram; a heartbeat (no PAYLOAD flag) needs no payload. `window`: the packed
+    little-endian doubles of the triples, newest first."""
     body = _BODY.pack(*(payload + sums if flags & PAYLOAD else _ZEROS))
-    n = len(window) // 3
-    data = (_HEADER.pack(MAGIC, version, flags, seq, tick, sample, n, 0) + body
-            + struct.pack(f"<{3 * n}d", *window))
+    data = _HEADER.pack(MAGIC, version, flags, seq, tick, sample, len(window) // 24, 0) + body \
+        + window
     return data + _CRC.pack(zlib.crc32(data))
 
 
@@ -100,7 +102,7 @@ def decode(data: bytes) -> Decoded:
     if version != VERSION:
         raise CodecError("wrong_version", f"version {version}, this receiver reads {VERSION}")
     body = _BODY.unpack_from(data, HEADER_BYTES)
-    window = struct.unpack_from(f"<{3 * n}d", data, HEADER_BYTES + _BODY.size)
+    window = np.frombuffer(data, "<f8", 3 * n, HEADER_BYTES + _BODY.size).reshape(n, 3)
     return Decoded(flags, seq, tick, sample, body[:8], body[8:], window)
 
 
@@ -129,7 +131,6 @@ class Receiver:
     _held_row: tuple = ()
     _held_sums: tuple = (0.0, 0.0, 0.0)
     _pending: dict = field(default_factory=dict)  # sample -> Decoded, newer than held
-    _known: dict = field(default_factory=dict)  # sample -> (dH, dK, dR), newer than held
 
     def receive(self, data: bytes) -> Decoded | None:
         """Check one datagram; the decoded one, or None when it was rejected (and counted)."""
@@ -153,25 +154,21 @@ class Receiver:
             return None
         self.accepted += 1
         self._pending[d.sample] = d
-        self._known[d.sample] = d.payload[3:6]
-        w = d.window
-        for i in range(len(w) // 3):
-            j = d.sample - 1 - i
-            if j <= self.held_sample:
-                break
-            self._known.setdefault(j, (w[3 * i], w[3 * i + 1], w[3 * i + 2]))
         return d
 
-    def held(self) -> tuple:
-        """The packet the site holds of the other this sample (8 floats), as
-        `telepass.loop._held` forms it: the newest received; its energy increments summed with
-        those of the packets it skipped; zero increments when nothing new arrived."""
-        if not self._pending:
+    def held(self, now: int | None = None) -> tuple:
+        """The packet the site holds of the other at sample `now` (8 floats), as
+        `telepass.loop._held` forms it: the newest received, of a sample not after `now` (a
+        site running late may have packets of the other's later samples: they wait); its
+        energy increments summed with those of the packets it skipped; zero increments when
+        nothing new arrived."""
+        usable = [j for j in self._pending if now is None or j <= now]
+        if not usable:
             if self.held_sample < 0:
                 return self.initial
             row = self._held_row
             return (row[0], row[1], row[2], 0.0, 0.0, 0.0, row[6], row[7])
-        index = max(self._pending)
+        index = max(usable)
         d = self._pending[index]
         row = d.payload
         previous = self.held_sample
@@ -179,13 +176,12 @@ class Receiver:
             packet = row
         else:
             dH = dK = dR = 0.0
-            known = self._known
-            if all(j in known for j in range(previous + 1, index + 1)):
-                for j in range(max(previous + 1, 0), index + 1):
-                    triple = known[j]
-                    dH += triple[0]
-                    dK += triple[1]
-                    dR += triple[2]
+            triples = self._increments(previous + 1, index)
+            if triples is not None:
+                for t in triples:
+                    dH += t[0]
+                    dK += t[1]
+                    dR += t[2]
             else:
                 self.approximated += 1
                 before = self._held_sums
@@ -193,9 +189,24 @@ class Receiver:
                               d.sums[2] - before[2])
             packet = (row[0], row[1], row[2], dH, dK, dR, row[6], row[7])
         self.held_sample, self._held_row, self._held_sums = index, row, d.sums
-        self._pending.clear()
-        self._known = {j: t for j, t in self._known.items() if j > index}
+        self._pending = {j: e for j, e in self._pending.items() if j > index}
         return packet
+
+    def _increments(self, first: int, last: int) -> list | None:
+        """(dH, dK, dR) of samples first .. last from the pending datagrams, or None when one
+        of them is in none (a gap longer than the windows)."""
+        found = []
+        for j in range(first, last + 1):
+            for sample, d in self._pending.items():
+                if sample == j:
+                    found.append(d.payload[3:6])
+                    break
+                if 0 <= sample - 1 - j < len(d.window):
+                    found.append(tuple(float(v) for v in d.window[sample - 1 - j]))
+                    break
+            else:
+                return None
+        return found
 
     def counters(self) -> dict[str, int]:
         return {"accepted": self.accepted, "heartbeats": self.heartbeats,
@@ -204,23 +215,34 @@ class Receiver:
                 "reordered": self.reordered, "approximated": self.approximated}
 
 
-@dataclass
 class Sender:
     """One site's outbound side: the history of its own packets, their sums and windows."""
 
-    window: int = DEFAULT_WINDOW
-    from_master: bool = True
-    seq: int = 0
-    payloads: list = field(default_factory=list)  # sample -> 8 floats
-    sums: list = field(default_factory=list)  # sample -> 3 floats (through that sample)
+    def __init__(self, window: int = DEFAULT_WINDOW, from_master: bool = True):
+        self.window = window
+        self.from_master = from_master
+        self.seq = 0
+        self.samples = 0
+        self._payloads = np.zeros((1024, 8))
+        self._sums = np.zeros((1024, 3))
 
     def record(self, sample: int, payload: tuple) -> None:
         """Book this site's packet of `sample` (samples come in order, 0, 1, 2, ...)."""
-        if sample != len(self.payloads):
-            raise ValueError(f"sample {sample} out of order (expected {len(self.payloads)})")
-        before = self.sums[-1] if self.sums else (0.0, 0.0, 0.0)
-        self.payloads.append(payload)
-        self.sums.append((before[0] + payload[3], before[1] + payload[4], before[2] + payload[5]))
+        if sample != self.samples:
+            raise ValueError(f"sample {sample} out of order (expected {self.samples})")
+        if sample == len(self._payloads):
+            self._payloads = np.concatenate([self._payloads, np.zeros_like(self._payloads)])
+            self._sums = np.concatenate([self._sums, np.zeros_like(self._sums)])
+        self._payloads[sample] = payload
+        before = self._sums[sample - 1] if sample else (0.0, 0.0, 0.0)
+        s = self._sums[sample]
+        s[0] = before[0] + payload[3]  # in order, as the offline receiver adds them
+        s[1] = before[1] + payload[4]
+        s[2] = before[2] + payload[5]
+        self.samples += 1
+
+    def payload(self, sample: int) -> tuple:
+        return tuple(self._payloads[sample].tolist())
 
     def datagram(self, sample: int | None, tick: int, last: bool = True) -> bytes:
         """The datagram of packet `sample` (None: a heartbeat), sent at `tick`."""
@@ -228,11 +250,10 @@ class Sender:
         seq, self.seq = self.seq, self.seq + 1
         if sample is None:
             return encode(flags, seq, tick)
-        window = []
-        for j in range(sample - 1, max(sample - 1 - self.window, -1), -1):
-            window.extend(self.payloads[j][3:6])
-        return encode(flags | PAYLOAD, seq, tick, sample, tuple(self.payloads[sample]),
-                      self.sums[sample], tuple(window))
+        lo = max(sample - self.window, 0)
+        window = self._payloads[lo:sample, 3:6][::-1].astype("<f8").tobytes()
+        return encode(flags | PAYLOAD, seq, tick, sample, self.payload(sample),
+                      tuple(self._sums[sample].tolist()), window)
 
 
 def finite(*values: float) -> bool:

@@ -114,9 +114,10 @@ class Site:
         """This sample's own packet (the `telepass.sites.Packet` fields)."""
         return tuple(float(v) for v in self._own)
 
-    def sense(self, m: Measurement, tick: int | None = None) -> bytes | None:
+    def sense(self, m: Measurement, send: bool = True) -> bytes | None:
         """Phase 1: this sample's packet from the device's measurement, as the datagram to send
-        now (None when the measurement was refused: not finite)."""
+        now (None when the measurement was refused: not finite, or with `send=False`: a loop
+        that sends later takes `site.sender.datagram(sample, tick)`)."""
         p = self.params
         if not (math.isfinite(m.q) and math.isfinite(m.F) and math.isfinite(m.noise)
                 and (math.isfinite(m.v) or not p.velocity_measured)):
@@ -128,7 +129,7 @@ class Site:
         meas[0], meas[1], meas[2], meas[3] = m.q, m.v if math.isfinite(m.v) else 0.0, m.F, m.noise
         sense_into(self._row, self._state, meas, self._own)
         self.sender.record(self.k, self.packet)
-        return self.sender.datagram(self.k, self.k if tick is None else tick)
+        return self.sender.datagram(self.k, self.k) if send else None
 
     def receive(self, data: bytes) -> None:
         """A datagram from the other site (checked; bad ones are counted and dropped)."""
@@ -139,12 +140,12 @@ class Site:
         k = self.k
         self.k += 1
         held_before = self.receiver.held_sample
-        other = self.receiver.held()
+        other = self.receiver.held(k)
         held = self.receiver.held_sample
         if held != held_before:
             self._last_new = k
         if self._refused:  # no packet of its own this sample: hold nothing, command nothing
-            last = self.sender.payloads[-1] if self.sender.payloads else self.receiver.initial
+            last = self.sender.payload(k - 1) if k else self.receiver.initial
             self.sender.record(k, last[:3] + (0.0, 0.0, 0.0) + last[6:])  # a hold, no energy
             return Command(0.0, math.nan, math.nan, math.nan, held, "non-finite")
         o = self._other

@@ -1,0 +1,386 @@
+"""Two processes, the master site and the slave site, at 1 kHz over UDP on 127.0.0.1.
+
+Each process owns one site (`telepass.realtime.site`) and its simulated device
+(`telepass.realtime.devices.SimulatedDevice`), binds a UDP socket to a free port of
+127.0.0.1, and runs the loop of a hardware site against the system-wide monotonic clock:
+
+    deadline_k = t0 + k * period              (integers, ns: never accumulated floats)
+    sleep to 200 us before it, then spin      (sleep-then-spin)
+    read the device, sense                    (phase 1)
+    send the datagrams due at this tick       (the scenario's [channel] injected here, at the
+                                               sender: a packet is sent at the sample the
+                                               channel table says it arrives, never if lost;
+                                               the tick's last datagram is marked, a heartbeat
+                                               when nothing is due)
+    receive until the other site's last datagram of this tick has come, or until
+    `exchange_budget` after the deadline      (so on the ideal channel each site commands with
+                                               the other's packet of the same sample, as the
+                                               offline kernel does)
+    command, write the device, advance it     (phase 2)
+
+Real-time scheduling (SCHED_FIFO priority 50, memory locked, one CPU per site) is asked for
+when permitted; `timing.json` says whether it was on. Each process records per sample its
+lateness, the packet of the other site it held, and its forces. The recorded arrival pattern
+replayed through the offline kernel (`telepass.realtime.rehearse.replay`) must give the same
+forces: `replay.max_abs_difference`.
+
+A peer that sends nothing for `peer_timeout` seconds (heartbeats come every sample) ends the
+run with `PeerLost`; Ctrl-C stops both processes after their current sample.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import multiprocessing as mp
+import os
+import select
+import signal
+import socket
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from telepass.realtime.codec import DEFAULT_WINDOW, datagram_bytes
+from telepass.realtime.devices import SimulatedDevice, monotonic_ns
+from telepass.realtime.site import Limits, Site
+
+SPIN_NS = 200_000  # sleep to this much before a deadline, then spin
+HOST = "127.0.0.1"
+START_DELAY_NS = 300_000_000  # from the go to sample 0: both loops are waiting by then
+_MCL_CURRENT, _MCL_FUTURE = 1, 2
+
+
+class LoopbackError(RuntimeError):
+    """The loopback run failed: a peer crashed or went silent, or a process did not start."""
+
+
+@dataclass(frozen=True)
+class Settings:
+    tdpc: str | None = None
+    realtime: bool = True  # ask for SCHED_FIFO + mlockall
+    exchange_budget: float = 0.4  # of a period: the longest wait for the other's datagram
+    peer_timeout: float = 0.5  # s of silence from the other process: it is lost
+    watchdog: float | None = None  # s, the sites' watchdog (None: the channel's delay + 0.5 s)
+    window: int = DEFAULT_WINDOW
+    fault: str | None = None  # tests: "slave-crash" ends the slave abruptly mid-run
+
+
+def sleep_until(deadline_ns: int, spin_ns: int = SPIN_NS) -> int:
+    """Sleep to `spin_ns` before the deadline, then spin to it; the time woken (ns)."""
+    remaining = deadline_ns - monotonic_ns() - spin_ns
+    if remaining > 0:
+        time.sleep(remaining / 1e9)
+    now = monotonic_ns()
+    while now < deadline_ns:
+        now = monotonic_ns()
+    return now
+
+
+def realtime_scheduling(cpu: int | None) -> tuple[bool, str]:
+    """Ask for SCHED_FIFO 50, locked memory and CPU `cpu`; (on, what happened)."""
+    notes = []
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(50))
+    except (OSError, AttributeError) as exc:
+        return False, f"SCHED_FIFO not permitted ({exc.__class__.__name__}: {exc})"
+    notes.append("SCHED_FIFO 50")
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0:
+        notes.append("memory locked")
+    else:
+        notes.append(f"mlockall failed ({os.strerror(ctypes.get_errno())})")
+    if cpu is not None and hasattr(os, "sched_setaffinity"):
+        try:
+            os.sched_setaffinity(0, {cpu})
+            notes.append(f"CPU {cpu}")
+        except OSError:
+            pass
+    return True, ", ".join(notes)
+
+
+def _site_process(scenario, master: bool, settings: Settings, conn, stop) -> None:
+    """One site's process: handshake on `conn`, the loop, the record sent back on `conn`."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us through `stop`
+    try:
+        conn.send(("result", _site_loop(scenario, master, settings, conn, stop)))
+    except LoopbackError as exc:
+        conn.send(("error", str(exc)))
+
+
+def _arrival_table(scenario, master: bool) -> np.ndarray | None:
+    from telepass.channel import DIRECTIONS, arrivals
+
+    if scenario.channel.ideal:
+        return None
+    stream = 0 if master else 1
+    return arrivals(scenario.channel.direction(DIRECTIONS[stream]), scenario.n_samples + 1,
+                    float(scenario.sample_rate), scenario.seed, stream).arrival
+
+
+def _site_loop(scenario, master: bool, settings: Settings, conn, stop) -> dict:
+    n = scenario.n_samples + 1
+    period = round(1e9 / float(scenario.sample_rate))
+    watchdog = settings.watchdog
+    if watchdog is None:
+        d = scenario.channel.direction("backward" if master else "forward")
+        watchdog = d.delay + 4.0 * d.jitter + 0.5
+    site = Site.from_scenario(scenario, master, settings.tdpc, Limits(watchdog=watchdog),
+                              settings.window)
+    device = SimulatedDevice.from_scenario(scenario, master=master)
+    arrival = _arrival_table(scenario, master)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind((HOST, 0))
+    sock.setblocking(False)
+    size = datagram_bytes(settings.window) + 64
+    # warm up the compiled functions on copies (not the run's site and device)
+    warm = Site.from_scenario(scenario, master, settings.tdpc)
+    warm_dev = SimulatedDevice.from_scenario(scenario, master=master)
+    warm.sense(warm_dev.read())
+    warm.command()
+    warm_dev.write(0.0)
+    warm_dev.advance()
+    rt, rt_note = (realtime_scheduling(0 if master else 1 if (os.cpu_count() or 1) > 1 else 0)
+                   if settings.realtime else (False, "not asked for (--no-realtime)"))
+    conn.send(("ready", sock.getsockname()[1], rt, rt_note))
+    if not conn.poll(10.0):
+        raise LoopbackError("no start from the parent within 10 s")
+    _, peer_port, t0 = conn.recv()
+    peer = (HOST, peer_port)
+
+    late = np.zeros(n, dtype=np.int64)
+    busy = np.zeros(n, dtype=np.int64)  # ns from the deadline to the force written
+    held = np.full(n, -1, dtype=np.int64)
+    exchange_late = np.zeros(n, dtype=bool)
+    F = np.zeros(n)
+    F_pas = np.zeros(n)
+    force = np.zeros(n)
+    q = np.zeros(n)
+    v = np.zeros(n)
+    F_port = np.zeros(n)
+    sent_tick = np.full(n, -1, dtype=np.int64)  # tick at which packet i was sent, -1: never
+    due: dict[int, list[int]] = {}
+    dropped = 0
+    budget = int(settings.exchange_budget * period)
+    timeout_ns = int(settings.peer_timeout * 1e9)
+    receiver = site.receiver
+    last_heard = t0
+    done = 0
+    for k in range(n):
+        if stop.is_set():
+            break
+        if settings.fault == "slave-crash" and not master and k == n // 2:
+            os._exit(3)  # a crash: no goodbye, no result
+        deadline = t0 + k * period
+        woke = sleep_until(deadline)
+        late[k] = woke - deadline
+        m = device.read()
+        q[k], v[k], F_port[k] = m.q, m.v, m.F
+        site.sense(m, send=False)
+        if arrival is None:
+            due.setdefault(k, []).append(k)
+        elif arrival[k] < 0:
+            dropped += 1
+        else:
+            due.setdefault(int(arrival[k]), []).append(k)
+        samples = sorted(due.pop(k, []))
+        try:
+            if samples:
+                for i, sample in enumerate(samples):
+                    sock.sendto(site.sender.datagram(sample, k, i == len(samples) - 1), peer)
+                    sent_tick[sample] = k
+            else:
+                sock.sendto(site.sender.datagram(None, k), peer)
+        except OSError:
+            pass  # the peer's port is gone (it stopped): the silence below tells
+        end = deadline + budget
+        while True:
+            try:
+                data = sock.recv(size)
+            except BlockingIOError:
+                if receiver.last_of_tick >= k:
+                    break
+                now = monotonic_ns()
+                if now >= end:
+                    exchange_late[k] = True
+                    break
+                select.select([sock], [], [], (end - now) / 1e9)
+                continue
+            except OSError:
+                continue
+            last_heard = monotonic_ns()
+            site.receive(data)
+        cmd = site.command()
+        device.write(cmd.force)
+        busy[k] = monotonic_ns() - deadline
+        device.advance()
+        held[k], F[k], F_pas[k], force[k] = cmd.held, cmd.F, cmd.F_pas, cmd.force
+        done = k + 1
+        if monotonic_ns() - last_heard > timeout_ns:
+            raise LoopbackError(f"the {'slave' if master else 'master'} process sent nothing for "
+                                f"{settings.peer_timeout:g} s (at sample {k}): it crashed or "
+                                "stopped")
+    sock.close()
+    events = site.events
+    return {"done": done, "late": late[:done], "busy": busy[:done], "held": held[:done],
+            "exchange_late": exchange_late[:done], "F": F[:done], "F_pas": F_pas[:done],
+            "force": force[:done], "q": q[:done], "v": v[:done], "F_port": F_port[:done],
+            "sent_tick": sent_tick, "arrived": np.array(receiver.arrived, dtype=np.int64),
+            "dropped_by_channel": dropped, "receiver": receiver.counters(),
+            "realtime": rt, "scheduling": rt_note, "t0": t0,
+            "safety": {"watchdog": events.watchdog, "velocity": events.velocity,
+                       "nonfinite": events.nonfinite, "force_limited": events.force_limited,
+                       "first": dict(events.first)},
+            "watchdog_s": watchdog}
+
+
+def run_loopback(scenario, settings: Settings = Settings(), on_ready=None) -> dict:
+    """Run both processes over the whole scenario; {"master": record, "slave": record,
+    "interrupted": bool}. Raises LoopbackError when a process fails or goes silent."""
+    ctx = mp.get_context("spawn")
+    stop = ctx.Event()
+    conns, procs = {}, {}
+    for role in ("master", "slave"):
+        parent, child = ctx.Pipe()
+        conns[role] = parent
+        procs[role] = ctx.Process(target=_site_process, name=f"telepass-{role}",
+                                  args=(scenario, role == "master", settings, child, stop),
+                                  daemon=True)
+    interrupted = False
+    try:
+        for p in procs.values():
+            p.start()
+        ready = {role: _expect(conns[role], procs[role], "ready", 120.0) for role in procs}
+        t0 = monotonic_ns() + START_DELAY_NS
+        conns["master"].send(("go", ready["slave"][0], t0))
+        conns["slave"].send(("go", ready["master"][0], t0))
+        if on_ready is not None:
+            on_ready()
+        limit = scenario.duration + 30.0
+        records = {}
+        try:
+            for role in procs:
+                records[role] = _expect(conns[role], procs[role], "result", limit)
+        except KeyboardInterrupt:
+            interrupted = True
+            stop.set()
+            for role in procs:
+                if role not in records:
+                    records[role] = _expect(conns[role], procs[role], "result", 10.0)
+    except KeyboardInterrupt:
+        interrupted = True
+        stop.set()
+        raise
+    finally:
+        stop.set()
+        for p in procs.values():
+            p.join(5.0)
+            if p.is_alive():
+                p.terminate()
+                p.join(5.0)
+    for role in procs:
+        records[role] = dict(records[role][0], ready=ready[role])
+    return {**records, "interrupted": interrupted}
+
+
+def _expect(conn, proc, kind: str, timeout: float):
+    """The next message of `kind` from a site process (its other fields)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if conn.poll(0.05):
+            try:
+                message = conn.recv()
+            except EOFError:
+                break
+            if message[0] == "error":
+                raise LoopbackError(message[1])
+            if message[0] == kind:
+                return message[1:]
+        elif not proc.is_alive():
+            break
+    code = proc.exitcode
+    raise LoopbackError(f"the {proc.name.removeprefix('telepass-')} process "
+                        + (f"exited with code {code}" if code is not None else
+                           f"did not answer within {timeout:g} s") + f" (waiting for {kind})")
+
+
+def percentile(values: np.ndarray, q: float) -> float:
+    return float(np.percentile(values, q)) if values.size else math.nan
+
+
+def _site_timing(r: dict, period_s: float, n: int) -> dict:
+    late = r["late"] / 1e9
+    busy = r["busy"] / 1e9
+    done = r["done"]
+    span = (done - 1) * period_s + (late[-1] - late[0]) if done > 1 else math.nan
+    return {"samples": done, "p50_lateness_s": percentile(late, 50),
+            "p99_lateness_s": percentile(late, 99),
+            "max_lateness_s": float(late.max()) if done else math.nan,
+            "deadline_misses": int(np.count_nonzero(busy > period_s)),
+            "late_exchanges": int(np.count_nonzero(r["exchange_late"])),
+            "p99_command_s": percentile(busy, 99),
+            "achieved_rate_hz": (done - 1) / span if done > 1 and span > 0 else math.nan,
+            "realtime_scheduling": bool(r["realtime"]), "scheduling": r["scheduling"],
+            "watchdog_s": r["watchdog_s"], "safety": r["safety"], "receiver": r["receiver"]}
+
+
+def _direction(sender: dict, receiver: dict) -> dict:
+    sent = np.flatnonzero(sender["sent_tick"] >= 0)
+    arrived = np.unique(receiver["arrived"])
+    in_time = sent[sender["sent_tick"][sent] < receiver["done"] - 1]  # not in flight at the end
+    lost = int(np.setdiff1d(in_time, arrived).size)
+    return {"sent": int(sent.size), "received": int(arrived.size), "lost": lost,
+            "dropped_by_channel": int(sender["dropped_by_channel"]),
+            "reordered": int(receiver["receiver"]["reordered"]),
+            "stale": int(receiver["receiver"]["stale"]),
+            "rejected": int(sum(receiver["receiver"][k] for k in
+                                ("truncated", "bad_checksum", "wrong_version")))}
+
+
+def report(scenario, settings: Settings, run: dict) -> tuple[dict, dict[str, np.ndarray]]:
+    """timing.json's content and the time series of both sites (with the replay)."""
+    from telepass.realtime.rehearse import replay
+    from telepass.simulate import channel_tables
+
+    m, s = run["master"], run["slave"]
+    period = 1.0 / float(scenario.sample_rate)
+    n = min(m["done"], s["done"])
+    received_f, received_b = s["held"][:n], m["held"][:n]
+    series = {"t": np.arange(n) * period,
+              "lateness_m": m["late"][:n] / 1e9, "lateness_s": s["late"][:n] / 1e9,
+              "held_m": received_b, "held_s": received_f,
+              "q_m": m["q"][:n], "q_s": s["q"][:n], "F_h": m["F_port"][:n],
+              "F_e": s["F_port"][:n], "F_m": m["F"][:n], "F_s": s["F"][:n],
+              "F_pas": m["F_pas"][:n], "F_pas_s": s["F_pas"][:n],
+              "force_m": m["force"][:n], "force_s": s["force"][:n]}
+    difference = math.nan
+    if n >= 2:
+        replayed = replay(scenario, settings.tdpc, received_f, received_b)
+        k = min(n, replayed["F_m"].size)
+        for name in ("F_m", "F_s", "F_pas", "F_pas_s"):
+            series[f"{name}_replay"] = np.concatenate([replayed[name][:k],
+                                                       np.full(n - k, np.nan)])
+        difference = max(float(np.max(np.abs(series[name][:k] - replayed[name][:k])))
+                         for name in ("F_m", "F_s", "F_pas", "F_pas_s")) if k else math.nan
+        if k < n:
+            difference = math.inf  # the replay diverged where the live run did not
+    predicted_f, predicted_b = channel_tables(scenario)
+    if predicted_f.size == 0:
+        predicted_f = predicted_b = np.arange(scenario.n_samples + 1)
+    as_predicted = bool(np.array_equal(received_f, predicted_f[:n])
+                        and np.array_equal(received_b, predicted_b[:n]))
+    forward, backward = _direction(m, s), _direction(s, m)
+    packets = {key: forward[key] + backward[key] for key in forward}
+    timing = {
+        "scenario": scenario.name, "tdpc": settings.tdpc or scenario.tdpc.preset,
+        "sample_rate_hz": float(scenario.sample_rate), "duration_s": scenario.duration,
+        "samples": n, "interrupted": bool(run["interrupted"]),
+        "realtime_scheduling": bool(m["realtime"] and s["realtime"]),
+        "master": _site_timing(m, period, n), "slave": _site_timing(s, period, n),
+        "packets": {**packets, "forward": forward, "backward": backward},
+        "datagram_bytes": datagram_bytes(settings.window),
+        "replay": {"max_abs_difference": difference, "samples": n,
+                   "arrivals_as_predicted": as_predicted},
+    }
+    return timing, series
