@@ -464,6 +464,10 @@ from telepass.identify_cmd import identify_command  # noqa: E402  (registered af
 
 app.command("identify")(identify_command)
 
+from telepass.loopback_cmd import loopback_command  # noqa: E402
+
+app.command("loopback")(loopback_command)
+
 
 def main() -> None:
     app()
