@@ -44,6 +44,9 @@ def loopback_command(
     watchdog: Annotated[float | None, typer.Option(
         help="Seconds without a new packet before a site commands zero force. Default: the "
              "channel's delay + 4 jitter + 0.5 s.")] = None,
+    peer_timeout: Annotated[float, typer.Option(
+        help="Seconds of silence from the other process before the run stops (a crashed "
+             "peer).")] = 1.0,
     set_: SetOption = None,
     fmt: Annotated[list[str] | None, typer.Option(
         "--format", help="Figure format: png (default), svg or pdf (repeatable).")] = None,
@@ -68,6 +71,8 @@ def loopback_command(
             raise ScenarioError("--duration", None, f"must be in (0, 600] s (got {duration})")
         if watchdog is not None and not watchdog > 0:
             raise ScenarioError("--watchdog", None, f"must be positive (got {watchdog})")
+        if not peer_timeout > 0:
+            raise ScenarioError("--peer-timeout", None, f"must be positive (got {peer_timeout})")
         sc = load_scenario(scenario, set_ or [])
         sc, notes = _with_duration(sc, duration)
         resolve(sc.tdpc, tdpc)  # refuses an unknown preset
@@ -85,9 +90,15 @@ def loopback_command(
     stderr.file = sys.stderr
     for note in notes:
         stderr.print(f"telepass loopback: {note}", markup=False, highlight=False)
-    settings = Settings(tdpc=tdpc, realtime=realtime, watchdog=watchdog)
+    settings = Settings(tdpc=tdpc, realtime=realtime, watchdog=watchdog,
+                        peer_timeout=peer_timeout)
+
+    def running() -> None:
+        stderr.print(f"telepass loopback: running {sc.duration:g} s (Ctrl-C stops both sites)",
+                     markup=False, highlight=False)
+
     try:
-        run = run_loopback(sc, settings)
+        run = run_loopback(sc, settings, on_ready=running)
     except LoopbackError as exc:
         raise _fail(str(exc), 1) from None
     except KeyboardInterrupt:

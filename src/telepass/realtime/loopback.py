@@ -61,7 +61,7 @@ class Settings:
     tdpc: str | None = None
     realtime: bool = True  # ask for SCHED_FIFO + mlockall
     exchange_budget: float = 0.4  # of a period: the longest wait for the other's datagram
-    peer_timeout: float = 0.5  # s of silence from the other process: it is lost
+    peer_timeout: float = 1.0  # s of silence from the other process: it is lost
     watchdog: float | None = None  # s, the sites' watchdog (None: the channel's delay + 0.5 s)
     window: int = DEFAULT_WINDOW
     fault: str | None = None  # tests: "slave-crash" ends the slave abruptly mid-run
