@@ -216,44 +216,49 @@ class Receiver:
 
 
 class Sender:
-    """One site's outbound side: the history of its own packets, their sums and windows."""
+    """One site's outbound side: its recent packets (a ring of `history` samples: enough for
+    the window and for a channel that holds packets back), their sums and windows."""
 
-    def __init__(self, window: int = DEFAULT_WINDOW, from_master: bool = True):
+    def __init__(self, window: int = DEFAULT_WINDOW, from_master: bool = True,
+                 history: int = 65_536):
         self.window = window
         self.from_master = from_master
+        self.history = max(history, window + 1)
         self.seq = 0
         self.samples = 0
-        self._payloads = np.zeros((1024, 8))
-        self._sums = np.zeros((1024, 3))
+        self._payloads = np.zeros((self.history, 8))
+        self._sums = np.zeros((self.history, 3))
 
     def record(self, sample: int, payload: tuple) -> None:
         """Book this site's packet of `sample` (samples come in order, 0, 1, 2, ...)."""
         if sample != self.samples:
             raise ValueError(f"sample {sample} out of order (expected {self.samples})")
-        if sample == len(self._payloads):
-            self._payloads = np.concatenate([self._payloads, np.zeros_like(self._payloads)])
-            self._sums = np.concatenate([self._sums, np.zeros_like(self._sums)])
-        self._payloads[sample] = payload
-        before = self._sums[sample - 1] if sample else (0.0, 0.0, 0.0)
-        s = self._sums[sample]
+        i = sample % self.history
+        self._payloads[i] = payload
+        before = self._sums[(sample - 1) % self.history] if sample else (0.0, 0.0, 0.0)
+        s = self._sums[i]
         s[0] = before[0] + payload[3]  # in order, as the offline receiver adds them
         s[1] = before[1] + payload[4]
         s[2] = before[2] + payload[5]
         self.samples += 1
 
     def payload(self, sample: int) -> tuple:
-        return tuple(self._payloads[sample].tolist())
+        if not self.samples - self.history <= sample < self.samples:
+            raise IndexError(f"sample {sample} is not in the sender's history")
+        return tuple(self._payloads[sample % self.history].tolist())
 
     def datagram(self, sample: int | None, tick: int, last: bool = True) -> bytes:
         """The datagram of packet `sample` (None: a heartbeat), sent at `tick`."""
         flags = (LAST_OF_TICK if last else 0) | (FROM_MASTER if self.from_master else 0)
-        seq, self.seq = self.seq, self.seq + 1
         if sample is None:
+            seq, self.seq = self.seq, self.seq + 1
             return encode(flags, seq, tick)
-        lo = max(sample - self.window, 0)
-        window = self._payloads[lo:sample, 3:6][::-1].astype("<f8").tobytes()
-        return encode(flags | PAYLOAD, seq, tick, sample, self.payload(sample),
-                      tuple(self._sums[sample].tolist()), window)
+        payload = self.payload(sample)
+        rows = np.arange(sample - 1, max(sample - self.window, 0) - 1, -1) % self.history
+        window = self._payloads[rows, 3:6].astype("<f8").tobytes()
+        seq, self.seq = self.seq, self.seq + 1
+        return encode(flags | PAYLOAD, seq, tick, sample, payload,
+                      tuple(self._sums[sample % self.history].tolist()), window)
 
 
 def finite(*values: float) -> bool:

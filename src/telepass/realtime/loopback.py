@@ -249,8 +249,12 @@ def run_loopback(scenario, settings: Settings = Settings(), on_ready=None) -> di
                                   daemon=True)
     interrupted = False
     try:
-        for p in procs.values():
-            p.start()
+        ignore = signal.signal(signal.SIGINT, signal.SIG_IGN)  # inherited: a Ctrl-C while the
+        try:  # children start does not kill them; the parent stops them through `stop`
+            for p in procs.values():
+                p.start()
+        finally:
+            signal.signal(signal.SIGINT, ignore)
         ready = {role: _expect(conns[role], procs[role], "ready", 120.0) for role in procs}
         t0 = monotonic_ns() + START_DELAY_NS
         conns["master"].send(("go", ready["slave"][0], t0))
