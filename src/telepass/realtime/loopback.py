@@ -160,6 +160,7 @@ def _site_loop(scenario, master: bool, settings: Settings, conn, stop) -> dict:
     v = np.zeros(n)
     F_port = np.zeros(n)
     sent_tick = np.full(n, -1, dtype=np.int64)  # tick at which packet i was sent, -1: never
+    sent_ns = np.zeros(n, dtype=np.int64)  # when its sendto returned
     due: dict[int, list[int]] = {}
     dropped = 0
     budget = int(settings.exchange_budget * period)
@@ -190,6 +191,7 @@ def _site_loop(scenario, master: bool, settings: Settings, conn, stop) -> dict:
                 for i, sample in enumerate(samples):
                     sock.sendto(site.sender.datagram(sample, k, i == len(samples) - 1), peer)
                     sent_tick[sample] = k
+                    sent_ns[sample] = monotonic_ns()
             else:
                 sock.sendto(site.sender.datagram(None, k), peer)
         except OSError:
@@ -221,12 +223,23 @@ def _site_loop(scenario, master: bool, settings: Settings, conn, stop) -> dict:
             raise LoopbackError(f"the {'slave' if master else 'master'} process sent nothing for "
                                 f"{settings.peer_timeout:g} s (at sample {k}): it crashed or "
                                 "stopped")
+    # what is in the socket now was sent before this instant (loopback's sendto delivers at
+    # once): it counts as received; what the other sends later was in flight at the stop
+    drained = monotonic_ns()
+    while True:
+        try:
+            site.receive(sock.recv(size))
+        except BlockingIOError:
+            break
+        except OSError:
+            continue
     sock.close()
     events = site.events
     return {"done": done, "late": late[:done], "busy": busy[:done], "held": held[:done],
             "exchange_late": exchange_late[:done], "F": F[:done], "F_pas": F_pas[:done],
             "force": force[:done], "q": q[:done], "v": v[:done], "F_port": F_port[:done],
-            "sent_tick": sent_tick, "arrived": np.array(receiver.arrived, dtype=np.int64),
+            "sent_tick": sent_tick, "sent_ns": sent_ns, "drained_ns": drained,
+            "arrived": np.array(receiver.arrived, dtype=np.int64),
             "dropped_by_channel": dropped, "receiver": receiver.counters(),
             "realtime": rt, "scheduling": rt_note, "t0": t0,
             "safety": {"watchdog": events.watchdog, "velocity": events.velocity,
@@ -332,7 +345,7 @@ def _site_timing(r: dict, period_s: float, n: int) -> dict:
 def _direction(sender: dict, receiver: dict) -> dict:
     sent = np.flatnonzero(sender["sent_tick"] >= 0)
     arrived = np.unique(receiver["arrived"])
-    in_time = sent[sender["sent_tick"][sent] < receiver["done"] - 1]  # not in flight at the end
+    in_time = sent[sender["sent_ns"][sent] < receiver["drained_ns"]]  # not in flight at the end
     lost = int(np.setdiff1d(in_time, arrived).size)
     return {"sent": int(sent.size), "received": int(arrived.size), "lost": lost,
             "dropped_by_channel": int(sender["dropped_by_channel"]),
