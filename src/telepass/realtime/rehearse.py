@@ -21,31 +21,8 @@ from telepass.kernel import SIGNALS
 from telepass.realtime.codec import DEFAULT_WINDOW
 from telepass.realtime.devices import SimulatedDevice
 from telepass.realtime.site import Limits, Site
-from telepass.signals import (
-    E_IN_M,
-    E_IN_S,
-    E_OUT_M,
-    E_OUT_S,
-    F_E,
-    F_H,
-    F_M,
-    F_PAS,
-    F_PAS_S,
-    F_S,
-    H_ROW,
-    MARGIN_M,
-    MARGIN_S,
-    Q_M,
-    Q_S,
-    UNPAID_M,
-    UNPAID_S,
-    V_M,
-    V_S,
-    W_E,
-    W_H,
-    W_M,
-    W_S,
-)
+
+ROW = {name: i for i, name in enumerate(SIGNALS)}
 
 
 class InProcessChannel:
@@ -99,18 +76,15 @@ def rehearse(scenario, tdpc: str | None = None, limits: Limits | None = None,
             master.receive(data)
         cm, cs = master.command(), slave.command()
         sm, ss = master.state, slave.state
-        row = out[:, k]
-        row[Q_M], row[V_M], row[Q_S], row[V_S] = dev_m.position, dev_m.velocity, \
-            dev_s.position, dev_s.velocity
-        row[F_H], row[F_E] = mm.F, ms.F
-        row[F_M], row[F_S], row[F_PAS], row[F_PAS_S] = cm.F, cs.F, cm.F_pas, cs.F_pas
-        row[H_ROW] = sm.H
-        row[W_M], row[W_H] = wm
-        row[W_S], row[W_E] = ws
-        row[E_IN_M], row[E_OUT_M], row[MARGIN_M], row[UNPAID_M] = sm.E_in, sm.E_out, \
-            sm.margin, sm.unpaid
-        row[E_IN_S], row[E_OUT_S], row[MARGIN_S], row[UNPAID_S] = ss.E_in, ss.E_out, \
-            ss.margin, ss.unpaid
+        values = {"q_m": dev_m.position, "v_m": dev_m.velocity, "q_s": dev_s.position,
+                  "v_s": dev_s.velocity, "F_h": mm.F, "F_e": ms.F, "F_m": cm.F, "F_s": cs.F,
+                  "F_pas": cm.F_pas, "F_pas_s": cs.F_pas, "H": sm.H, "W_m": wm[0],
+                  "W_h": wm[1], "W_s": ws[0], "W_e": ws[1]}
+        for port, s in (("m", sm), ("s", ss)):
+            for name in ("E_in", "E_out", "margin", "unpaid"):
+                values[f"{name}_{port}"] = getattr(s, name)
+        for name, value in values.items():
+            out[ROW[name], k] = value
         if k < n - 1:
             dev_m.write(cm.force)
             dev_s.write(cs.force)

@@ -80,6 +80,7 @@ class Site:
         self._state = state_row(initial_state(q0_measured))
         self.sender = Sender(window=window, from_master=self.master)
         self.receiver = Receiver(initial=tuple(float(v) for v in at_rest(other_q0_measured)))
+        self._rest = tuple(float(v) for v in at_rest(q0_measured))
         self.events = Events()
         self.k = 0  # the current sample
         self._meas = np.zeros(4)
@@ -123,6 +124,9 @@ class Site:
                 and (math.isfinite(m.v) or not p.velocity_measured)):
             self._refused = True
             self.events.add("non-finite", self.k)
+            k = self.k  # the other site gets a hold: the last readings, no energy
+            last = self.sender.payload(k - 1) if k else self._rest
+            self.sender.record(k, last[:3] + (0.0, 0.0, 0.0) + last[6:])
             return None
         self._refused = False
         meas = self._meas
@@ -144,9 +148,7 @@ class Site:
         held = self.receiver.held_sample
         if held != held_before:
             self._last_new = k
-        if self._refused:  # no packet of its own this sample: hold nothing, command nothing
-            last = self.sender.payload(k - 1) if k else self.receiver.initial
-            self.sender.record(k, last[:3] + (0.0, 0.0, 0.0) + last[6:])  # a hold, no energy
+        if self._refused:  # no measurement this sample: the state stays, the force is zero
             return Command(0.0, math.nan, math.nan, math.nan, held, "non-finite")
         o = self._other
         for i in range(8):
