@@ -254,8 +254,13 @@ class Sender:
             seq, self.seq = self.seq, self.seq + 1
             return encode(flags, seq, tick)
         payload = self.payload(sample)
-        rows = np.arange(sample - 1, max(sample - self.window, 0) - 1, -1) % self.history
-        window = self._payloads[rows, 3:6].astype("<f8").tobytes()
+        lo, hi = max(sample - self.window, 0) % self.history, sample % self.history
+        if lo <= hi:  # contiguous in the ring
+            rows = self._payloads[lo:hi, 3:6][::-1]
+        else:
+            rows = self._payloads[np.arange(sample - 1, sample - self.window - 1, -1)
+                                  % self.history, 3:6]
+        window = rows.astype("<f8", copy=False).tobytes()
         seq, self.seq = self.seq, self.seq + 1
         return encode(flags | PAYLOAD, seq, tick, sample, payload,
                       tuple(self._sums[sample % self.history].tolist()), window)

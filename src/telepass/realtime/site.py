@@ -113,7 +113,7 @@ class Site:
     @property
     def packet(self) -> tuple:
         """This sample's own packet (the `telepass.sites.Packet` fields)."""
-        return tuple(float(v) for v in self._own)
+        return tuple(self._own.tolist())
 
     def sense(self, m: Measurement, send: bool = True) -> bytes | None:
         """Phase 1: this sample's packet from the device's measurement, as the datagram to send
@@ -150,11 +150,9 @@ class Site:
             self._last_new = k
         if self._refused:  # no measurement this sample: the state stays, the force is zero
             return Command(0.0, math.nan, math.nan, math.nan, held, "non-finite")
-        o = self._other
-        for i in range(8):
-            o[i] = other[i]
-        command_into(self._row, self._state, self._own, o, self._out)
-        F, F_pas, F_held = (float(v) for v in self._out)
+        self._other[:] = other
+        command_into(self._row, self._state, self._own, self._other, self._out)
+        F, F_pas, F_held = self._out.tolist()
         force, safe = F_held, ""
         lim = self.limits
         if self._watchdog is not None and k - self._last_new > self._watchdog:
