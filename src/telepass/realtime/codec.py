@@ -32,7 +32,6 @@ the packet already held (a duplicate, or overtaken by a newer one).
 
 from __future__ import annotations
 
-import math
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -264,7 +263,3 @@ class Sender:
         seq, self.seq = self.seq, self.seq + 1
         return encode(flags | PAYLOAD, seq, tick, sample, payload,
                       tuple(self._sums[sample % self.history].tolist()), window)
-
-
-def finite(*values: float) -> bool:
-    return all(math.isfinite(v) for v in values)
