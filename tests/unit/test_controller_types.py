@@ -341,7 +341,8 @@ def test_the_four_channel_matrix_as_gains_differs_from_it_only_in_the_mu_lambda_
     a, b = _flat(design_report(sc)), _flat(design_report(_as_gain_matrix(sc)))
     assert {k for k in a if a[k] != b[k]} <= {".absolute_stability.mu_lambda_max",
                                              ".bounded_environment.mu_lambda_max",
-                                             ".bounded_impedance_stability.mu_lambda_max"}
+                                             ".bounded_impedance_stability.mu_lambda_max",
+                                             ".bounded_operator.mu_lambda_max"}
     assert a[".transparency.ratio_low"] == b[".transparency.ratio_low"]
 
 

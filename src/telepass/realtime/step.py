@@ -12,7 +12,8 @@ under a microsecond, a 22-field record in far more):
   (F, F_pas, F_held) into `out`.
 
 `params` is `telepass.sites.site_row(SiteParams)`, `state` is `state_row(SiteState)` (fields in
-order, booleans as 0/1), `measurement` is (q, v, F, noise).
+order, booleans as 0/1, the state-space controller's state `xc` in place), `measurement` is
+(q, v, F, noise).
 """
 
 from __future__ import annotations
@@ -22,26 +23,30 @@ from numba import njit
 
 from telepass.sites import Packet, SiteState, command, sense, site_from_row
 
-STATE_FIELDS = len(SiteState._fields)
+N_XC = len(SiteState._field_defaults["xc"])  # the controller state: MAX_ORDER floats
+STATE_FIELDS = len(SiteState._fields) - 1 + N_XC
 PACKET_FIELDS = len(Packet._fields)
 
 
 def state_row(s: SiteState) -> np.ndarray:
-    """`s` as a flat float64 array (field order; `first` as 1.0 or 0.0)."""
-    return np.array([float(value) for value in s])
+    """`s` as a flat float64 array (field order; `first` as 1.0 or 0.0; `xc` in place)."""
+    values: list[float] = []
+    for value in s:
+        values.extend(value if isinstance(value, tuple) else (float(value),))
+    return np.array(values)
 
 
 def state_of(row: np.ndarray) -> SiteState:
     """The inverse of `state_row`, in Python."""
-    values = [float(value) for value in row]
+    values: list = [float(value) for value in row[:STATE_FIELDS - N_XC]]
     values[4] = bool(row[4] != 0.0)
-    return SiteState(*values)
+    return SiteState(*values, tuple(float(v) for v in row[STATE_FIELDS - N_XC:]))
 
 
 @njit(cache=True, inline="always")
 def _state(r):
     return SiteState(r[0], r[1], r[2], r[3], r[4] != 0.0, r[5], r[6], r[7], r[8], r[9], r[10],
-                     r[11], r[12], r[13])
+                     r[11], r[12], r[13], (r[14], r[15], r[16], r[17]))
 
 
 @njit(cache=True, inline="always")
@@ -68,4 +73,5 @@ def command_into(params, state, own, other, out):
     state[4] = 1.0 if s.first else 0.0
     state[5], state[6], state[7], state[8], state[9] = s.E_in, s.E_out, s.credit, s.margin, s.unpaid
     state[10], state[11], state[12], state[13] = s.received, s.delta, s.refused, s.F_before
+    state[14], state[15], state[16], state[17] = s.xc
     out[0], out[1], out[2] = F, F_pas, s.F_held
