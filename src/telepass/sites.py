@@ -134,7 +134,7 @@ def saturate(F, max_force):
     return max(-max_force, min(max_force, F))
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def sense(p, s, q, v, F, noise):
     """Phase 1: this site's packet from its true position, velocity and port force.
 
@@ -159,7 +159,7 @@ def sense(p, s, q, v, F, noise):
                   E_out - s.credit + s.refused)
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def command(p, s, own, other):
     """Phase 2: (new state, command before its passivity controller, that controller's part).
 
