@@ -50,7 +50,7 @@ def _command(ctx: typer.Context) -> list[str]:
 
 app = typer.Typer(cls=_Group, add_completion=False, no_args_is_help=True,
                   help="Passivity-based bilateral telemanipulation: simulate, reproduce, "
-                       "design, identify, sweep, complementarity.")
+                       "design, identify, sweep, complementarity, loopback (the real-time loop).")
 MAIN_JOB_PRESETS = ["none", "standard", "extended-full", "extended"]
 FORMATS = ("png", "svg", "pdf")
 

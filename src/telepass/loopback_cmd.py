@@ -51,9 +51,9 @@ def loopback_command(
     fmt: Annotated[list[str] | None, typer.Option(
         "--format", help="Figure format: png (default), svg or pdf (repeatable).")] = None,
 ) -> None:
-    """Rehearse the hardware loop: master and slave sites as two processes at the scenario's
-    rate in wall-clock time, UDP on 127.0.0.1 (the [channel] impairments injected at the
-    sender); timing.json, timeseries.csv, figures, and the run replayed offline."""
+    """Rehearse the hardware loop: master and slave sites as two processes in wall-clock time,
+    UDP on 127.0.0.1, the scenario's channel impairments injected at the sender; timing.json,
+    timeseries.csv, figures, and the run replayed offline."""
     from telepass.cli import _command, _console, _fail, _formats, _write_failed
     from telepass.errors import ScenarioError
     from telepass.jsontext import to_json
