@@ -28,10 +28,10 @@ from pathlib import Path
 import numpy as np
 
 import telepass
-from telepass.kernel import SIGNALS
 from telepass.loop import run_sites
 from telepass.metrics import RUN_FIELDS, SEGMENT_FIELDS, row_length, run_summary
 from telepass.setpoints import clear_caches
+from telepass.signals import SIGNALS
 from telepass.simulate import site_inputs
 from telepass.tdpc import resolve
 

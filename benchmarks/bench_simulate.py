@@ -18,9 +18,9 @@ import numpy as np
 
 import telepass
 from telepass.channel import arrivals
-from telepass.kernel import SIGNALS
 from telepass.loop import run_sites
 from telepass.metrics import run_summary
+from telepass.signals import SIGNALS
 from telepass.simulate import site_inputs
 from telepass.tdpc import resolve
 

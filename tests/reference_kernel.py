@@ -12,8 +12,10 @@ from numba import njit
 
 from telepass.controllers import controller_forces
 from telepass.gains import gain_matrix
-from telepass.kernel import (
-    DIVERGENCE_LIMIT,
+from telepass.kernel import DIVERGENCE_LIMIT, N_STATE, Plant, _port_forces, _rk4_period
+from telepass.scenario import Scenario
+from telepass.setpoints import setpoint_parameters, setpoint_stage, setpoint_table
+from telepass.signals import (
     F_E,
     F_H,
     F_M,
@@ -21,7 +23,6 @@ from telepass.kernel import (
     F_PAS_S,
     F_S,
     H_ROW,
-    N_STATE,
     Q_M,
     Q_S,
     V_M,
@@ -30,12 +31,7 @@ from telepass.kernel import (
     W_H,
     W_M,
     W_S,
-    Plant,
-    _port_forces,
-    _rk4_period,
 )
-from telepass.scenario import Scenario
-from telepass.setpoints import setpoint_parameters, setpoint_stage, setpoint_table
 from telepass.simulate import force_noise, run_substeps
 from telepass.tdpc import (
     TdpcOptions,

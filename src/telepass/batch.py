@@ -15,11 +15,12 @@ from numba import njit
 
 from telepass.contact import PRESS_FIELDS
 from telepass.jit import JIT
-from telepass.kernel import SIGNALS, Plant
+from telepass.kernel import Plant
 from telepass.loop import run_sites
 from telepass.metrics import row_length, summarise, summary_parameters
 from telepass.scenario import Scenario
 from telepass.setpoints import sample_table
+from telepass.signals import SIGNALS
 from telepass.simulate import site_inputs
 from telepass.sites import at_rest, initial_state, site_from_row, site_row
 from telepass.tdpc import resolve

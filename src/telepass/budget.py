@@ -17,11 +17,11 @@ from __future__ import annotations
 
 from telepass.contact import PRESS_FIELDS
 from telepass.errors import ScenarioError
-from telepass.kernel import SIGNALS
 from telepass.loop import PACKET_FIELDS
 from telepass.metrics import press_capacity
 from telepass.scenario import Scenario
 from telepass.setpoints import table_bytes
+from telepass.signals import SIGNALS
 
 MAX_RUN_BYTES = 2 * 2**30
 FLOAT = 8  # bytes

@@ -17,35 +17,6 @@ from telepass.jit import JIT
 from telepass.models import device_acceleration, human_force, stiffness_at, wall_force
 from telepass.setpoints import setpoint_stage
 
-# Rows of the output array (the table is telepass.signals; re-exported for the compiled code).
-from telepass.signals import (  # noqa: E402, F401
-    E_IN_M,
-    E_IN_S,
-    E_OUT_M,
-    E_OUT_S,
-    F_E,
-    F_H,
-    F_M,
-    F_PAS,
-    F_PAS_S,
-    F_S,
-    H_ROW,
-    MARGIN_M,
-    MARGIN_S,
-    N_PAPER_SIGNALS,
-    Q_M,
-    Q_S,
-    SIGNALS,
-    UNPAID_M,
-    UNPAID_S,
-    V_M,
-    V_S,
-    W_E,
-    W_H,
-    W_M,
-    W_S,
-)
-
 N_STATE = 8  # q_m, v_m, q_s, v_s, and the work of actuator m, actuator s, human, environment
 DIVERGENCE_LIMIT = 10.0  # m or m/s: a state beyond this is reported as diverged
 

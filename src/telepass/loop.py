@@ -21,8 +21,9 @@ import numpy as np
 from numba import njit
 
 from telepass.jit import JIT
-from telepass.kernel import (
-    DIVERGENCE_LIMIT,
+from telepass.kernel import DIVERGENCE_LIMIT, N_STATE, _port_forces, _rk4_period
+from telepass.setpoints import setpoint_stage
+from telepass.signals import (
     E_IN_M,
     E_IN_S,
     E_OUT_M,
@@ -36,7 +37,6 @@ from telepass.kernel import (
     H_ROW,
     MARGIN_M,
     MARGIN_S,
-    N_STATE,
     Q_M,
     Q_S,
     UNPAID_M,
@@ -47,10 +47,7 @@ from telepass.kernel import (
     W_H,
     W_M,
     W_S,
-    _port_forces,
-    _rk4_period,
 )
-from telepass.setpoints import setpoint_stage
 from telepass.sites import Packet, command, sense
 
 PACKET_FIELDS = len(Packet._fields)  # a packet history row

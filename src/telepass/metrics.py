@@ -43,7 +43,8 @@ from telepass.contact import (
     press_table,
 )
 from telepass.jit import JIT
-from telepass.kernel import (
+from telepass.scenario import Scenario
+from telepass.signals import (
     F_E,
     F_H,
     F_PAS,
@@ -58,7 +59,6 @@ from telepass.kernel import (
     V_M,
     V_S,
 )
-from telepass.scenario import Scenario
 
 # Row layout: the whole-run figures, then SEGMENT_FIELDS for each segment.
 RUN_FIELDS = ("energy_balance_min", "energy_balance_max", "damper_energy",

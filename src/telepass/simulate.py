@@ -9,12 +9,13 @@ import numpy as np
 from telepass.budget import check_run_bytes
 from telepass.channel import tables
 from telepass.errors import ScenarioError
-from telepass.kernel import SIGNALS, Plant
+from telepass.kernel import Plant
 from telepass.loading import load_scenario
 from telepass.loop import run_sites
 from telepass.result import Result
 from telepass.scenario import Scenario
 from telepass.setpoints import setpoint_parameters, setpoint_table
+from telepass.signals import SIGNALS
 from telepass.sites import at_rest, initial_state, quantise, site_parameters
 from telepass.tdpc import resolve
 

@@ -173,9 +173,9 @@ def command(p, s, own, other):
         H = balance_update(H, m.dH, sl.dH, m.dK, sl.dK, m.dR, sl.dR, p.dynamics, p.diss_m,
                            p.diss_s, p.scale)
     # this port's observer (`telepass.ports`), kept in every run
+    out = max(-own.dH, 0.0)  # the energy this period put into the device
     received = max(s.received, other.E_in)
-    credit, margin, unpaid = observe(p.rx_scale * received, s.credit, s.E_out,
-                                     max(-own.dH, 0.0), own.dR,
+    credit, margin, unpaid = observe(p.rx_scale * received, s.credit, s.E_out, out, own.dR,
                                      p.diss_m if p.is_master else p.diss_s, s.unpaid)
     g = p.gains
     delta = s.delta
@@ -211,7 +211,7 @@ def command(p, s, own, other):
     elif p.damper:
         F_pas = -modulated_damping(H, p.alpha, p.max_damping) * own.v
     state = SiteState(own.q, own.v, saturate(F + F_pas, p.max_force), H, False, own.E_in,
-                      s.E_out + max(-own.dH, 0.0), credit, margin, unpaid, received,
+                      s.E_out + out, credit, margin, unpaid, received,
                       delta, refused, s.F_held, xc)
     return state, F, F_pas
 
@@ -299,8 +299,9 @@ def state_space_rows(controller):
             (tuple(Cp[0].tolist()), tuple(Cp[1].tolist())))
 
 
-def site_row(p: SiteParams) -> np.ndarray:
-    """`p` as one row of floats (field order, the gains in place), for a batch of runs."""
+def site_row(p: SiteParams | SiteState) -> np.ndarray:
+    """A site's record as one row of floats (field order, tuples such as the gains in place,
+    booleans as 1.0 / 0.0), for a batch of runs or a real-time loop's flat state."""
     values: list[float] = []
     for value in p:
         values.extend(value if isinstance(value, tuple) else (float(value),))

@@ -28,7 +28,7 @@ from pathlib import Path
 from telepass.contact import PRESS_FIELDS
 from telepass.errors import ScenarioError
 from telepass.executors import IN_FLIGHT
-from telepass.kernel import SIGNALS
+from telepass.signals import SIGNALS
 
 POINT_BYTES = 768
 COLUMN_BYTES = 16

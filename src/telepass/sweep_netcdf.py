@@ -11,8 +11,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from telepass.kernel import SIGNALS
 from telepass.result import UNITS
+from telepass.signals import SIGNALS
 
 if TYPE_CHECKING:
     import xarray as xr

@@ -24,13 +24,13 @@ from telepass.contact import VERDICTS
 from telepass.errors import ScenarioError
 from telepass.executors import DaskExecutor, LocalExecutor
 from telepass.grid import Point, check_axes, check_points, grid_points, parse_spec
-from telepass.kernel import SIGNALS
 from telepass.loading import load_scenario
 from telepass.metrics import flatten, metric_unit, metrics_dict, row_length
 from telepass.outputs import OutputDir
 from telepass.provenance import Overrides, header, netcdf_attrs, preset_options
 from telepass.result import UNITS
 from telepass.scenario import Scenario
+from telepass.signals import SIGNALS
 from telepass.simulate import plant_substeps
 from telepass.sweep_netcdf import open_series, write_netcdf
 from telepass.sweep_store import SweepStore

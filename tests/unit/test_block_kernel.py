@@ -11,8 +11,8 @@ import pytest
 from tests.reference_kernel import reference_inputs, run_kernel
 
 import telepass
-from telepass.kernel import N_PAPER_SIGNALS, SIGNALS
 from telepass.loop import run_sites
+from telepass.signals import N_PAPER_SIGNALS, SIGNALS
 from telepass.simulate import site_inputs
 from telepass.tdpc import PRESETS, resolve
 

@@ -10,8 +10,8 @@ import telepass
 from telepass import budget
 from telepass.budget import MAX_RUN_BYTES, check_run_bytes, run_bytes
 from telepass.contact import PRESS_FIELDS
-from telepass.kernel import SIGNALS
 from telepass.metrics import press_capacity
+from telepass.signals import SIGNALS
 from telepass.simulate import plant_substeps, site_inputs
 
 simulate_module = importlib.import_module("telepass.simulate")  # not the function

@@ -5,8 +5,8 @@ import pytest
 from tests.reference_kernel import reference_inputs, run_kernel
 
 import telepass
-from telepass.kernel import SIGNALS
 from telepass.setpoints import setpoint_table
+from telepass.signals import SIGNALS
 from telepass.simulate import plant_substeps
 from telepass.tdpc import resolve
 

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from telepass.contact import PRESS_FIELDS, VERDICTS
-from telepass.kernel import (
+from telepass.loading import load_scenario
+from telepass.metrics import RUN_FIELDS, SEGMENT_FIELDS, metrics_dict, row_length, summarise
+from telepass.signals import (
     F_E,
     F_H,
     F_PAS,
@@ -19,8 +21,6 @@ from telepass.kernel import (
     UNPAID_M,
     UNPAID_S,
 )
-from telepass.loading import load_scenario
-from telepass.metrics import RUN_FIELDS, SEGMENT_FIELDS, metrics_dict, row_length, summarise
 
 # 10 Hz (T = 0.1 s), wall at q_w = 0, segments from 0 s and 0.3 s, mu = 1, lam = 0.5;
 # press_gap 0.15 s (1.5 samples), rebound threshold 5 % of the peak, floor 1 um, ratio 0.9.

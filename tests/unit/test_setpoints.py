@@ -9,7 +9,6 @@ from tests.reference_kernel import reference_inputs, run_kernel
 
 import telepass
 from telepass import setpoints
-from telepass.kernel import SIGNALS
 from telepass.scenario import ConstantSetpoint, SineSetpoint
 from telepass.setpoints import (
     TABLE_MAX_BYTES,
@@ -19,6 +18,7 @@ from telepass.setpoints import (
     stage_count,
     table_bytes,
 )
+from telepass.signals import SIGNALS
 from telepass.tdpc import resolve
 
 

@@ -15,8 +15,8 @@ import xarray as xr
 import telepass
 from telepass import sweep_chunks, sweep_memory
 from telepass.executors import IN_FLIGHT, DaskExecutor, LocalExecutor
-from telepass.kernel import SIGNALS
 from telepass.metrics import flatten
+from telepass.signals import SIGNALS
 from telepass.sweeps import chunk_size, memory_need, metric_columns
 
 # kp = 1e6 diverges without TDPC (see test_simulate); 2 s runs keep the tests short.

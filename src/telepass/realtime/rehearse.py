@@ -17,10 +17,10 @@ from collections import defaultdict
 
 import numpy as np
 
-from telepass.kernel import SIGNALS
 from telepass.realtime.codec import DEFAULT_WINDOW
 from telepass.realtime.devices import SimulatedDevice
 from telepass.realtime.site import Limits, Site
+from telepass.signals import SIGNALS
 
 ROW = {name: i for i, name in enumerate(SIGNALS)}
 

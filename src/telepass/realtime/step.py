@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from telepass.sites import Packet, SiteState, command, sense, site_from_row
+from telepass.sites import Packet, SiteState, command, sense, site_from_row, site_row
 
 N_XC = len(SiteState._field_defaults["xc"])  # the controller state: MAX_ORDER floats
 STATE_FIELDS = len(SiteState._fields) - 1 + N_XC
@@ -30,10 +30,7 @@ PACKET_FIELDS = len(Packet._fields)
 
 def state_row(s: SiteState) -> np.ndarray:
     """`s` as a flat float64 array (field order; `first` as 1.0 or 0.0; `xc` in place)."""
-    values: list[float] = []
-    for value in s:
-        values.extend(value if isinstance(value, tuple) else (float(value),))
-    return np.array(values)
+    return site_row(s)
 
 
 def state_of(row: np.ndarray) -> SiteState:
