@@ -2,7 +2,8 @@
 
 benchmarks/c/paper_kernel.c transcribes what `simulate(paper, "extended")` computes on the
 ideal channel: the set-point table, the RK4 plant, the P-F controller, balance and damper, and
-the run metrics (`telepass.metrics.summarise`: per-segment and per-phase sums, the press table
+the run metrics (`telepass.metrics.summary.summarise`: per-segment and per-phase sums, the press
+table
 with its rebounds and verdicts, the felt-stiffness fits). This script compiles it (`cc -O2`),
 checks that it reproduces telepass's numbers (the end state and every metric of the row bit
 for bit, the two felt stiffnesses, which C solves without LAPACK, to 1e-9), and prints the
@@ -28,12 +29,12 @@ from pathlib import Path
 import numpy as np
 
 import telepass
-from telepass.loop import run_sites
-from telepass.metrics import RUN_FIELDS, SEGMENT_FIELDS, row_length, run_summary
-from telepass.setpoints import clear_caches
-from telepass.signals import SIGNALS
-from telepass.simulate import site_inputs
-from telepass.tdpc import resolve
+from telepass.config.presets import resolve
+from telepass.metrics.summary import RUN_FIELDS, SEGMENT_FIELDS, row_length, run_summary
+from telepass.sim.loop import run_sites
+from telepass.sim.setpoints import clear_caches
+from telepass.sim.signals import SIGNALS
+from telepass.sim.simulate import site_inputs
 
 SOURCE = Path(__file__).parent / "c" / "paper_kernel.c"
 

@@ -20,12 +20,12 @@ import time
 
 import numpy as np
 
-from telepass.loading import load_scenario
+from telepass.config.loading import load_scenario
+from telepass.config.presets import resolve
 from telepass.realtime import MasterSite, Measurement, SlaveSite
 from telepass.realtime.loopback import Settings, report, run_loopback
 from telepass.realtime.step import command_into, sense_into, state_row
-from telepass.sites import initial_state, site_parameters, site_row
-from telepass.tdpc import resolve
+from telepass.sim.sites import initial_state, site_parameters, site_row
 
 STEP_TARGET = 20e-6
 P99_TARGET = 200e-6

@@ -17,12 +17,12 @@ import time
 import numpy as np
 
 import telepass
-from telepass.channel import arrivals
-from telepass.loop import run_sites
-from telepass.metrics import run_summary
-from telepass.signals import SIGNALS
-from telepass.simulate import site_inputs
-from telepass.tdpc import resolve
+from telepass.config.presets import resolve
+from telepass.metrics.summary import run_summary
+from telepass.sim.channel import arrivals
+from telepass.sim.loop import run_sites
+from telepass.sim.signals import SIGNALS
+from telepass.sim.simulate import site_inputs
 
 
 def median_seconds(fn, repeat: int) -> float:

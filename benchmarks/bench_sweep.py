@@ -19,8 +19,8 @@ import tempfile
 import time
 
 import telepass
-from telepass.complementarity import complementarity
-from telepass.executors import make_executor
+from telepass.studies.complementarity import complementarity
+from telepass.studies.sweep.executors import make_executor
 
 PRESETS = ["none", "standard", "extended-full", "extended"]
 

@@ -1,4 +1,5 @@
-"""Memory a sweep holds per point, measured with tracemalloc, beside `telepass.sweep_memory`.
+"""Memory a sweep holds per point, measured with tracemalloc, beside
+`telepass.studies.sweep.memory`.
 
 Run: .venv/bin/python benchmarks/bench_sweep_memory.py
 Sweeps 0.05 s runs (so per-run buffers are negligible) over 1000 and 4000 points with 2 and 6
@@ -17,8 +18,8 @@ import tracemalloc
 import numpy as np
 
 import telepass
-from telepass.executors import LocalExecutor
-from telepass.sweeps import memory_need, metric_columns
+from telepass.studies.sweep.executors import LocalExecutor
+from telepass.studies.sweep.run import memory_need, metric_columns
 
 
 def peak(scenario, grid, presets, **kwargs) -> int:

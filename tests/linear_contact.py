@@ -15,7 +15,7 @@ not see (the Phantom-like eval has such points, e.g. K_e = 36 kN/m, mu*lam = 0.1
 
 import numpy as np
 
-from telepass.scenario import Scenario
+from telepass.config.schema import Scenario
 
 
 def growth_rate(scenario: Scenario, K_e: float, mu_lambda: float) -> float:

@@ -2,7 +2,7 @@
 
 It shares no simulation code with telepass: only the scenario, the number of RK4 steps per
 period (a configuration choice, `plant_substeps`), the sensor-noise samples and the channel's
-arrival tables (input data, `force_noise`, `telepass.channel.tables`) come from the library.
+arrival tables (input data, `force_noise`, `telepass.sim.channel.tables`) come from the library.
 Everything is written the way the README and the paper state it, one sample at a time, in
 plain Python floats: the two sites exchange packets over the channel, the paper's single
 balance or the per-port observers and passivity controllers (README, "Passivity over a delayed
@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import math
 
-from telepass.channel import tables
-from telepass.scenario import Scenario
-from telepass.simulate import force_noise, plant_substeps
+from telepass.config.schema import Scenario
+from telepass.sim.channel import tables
+from telepass.sim.simulate import force_noise, plant_substeps
 
 # The presets as the README's table states them (written out here, not imported).
 _NEVER, _ALWAYS, _WHEN = "never", "always", "when-negative"
@@ -44,7 +44,7 @@ def _received(sc: Scenario) -> tuple[list[int], list[int]] | None:
     """Which packet each site holds at each sample: (forward, backward), None if ideal.
 
     A constant delay is worked out here (nearest sample, halves up, as the README states);
-    jitter and loss are seeded random input data, taken from `telepass.channel.tables`."""
+    jitter and loss are seeded random input data, taken from `telepass.sim.channel.tables`."""
     if sc.channel.ideal:
         return None
     n = sc.n_samples + 1

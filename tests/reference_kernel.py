@@ -1,8 +1,8 @@
 """The fused, single-controller kernel every result before the two-site split came from.
 
-Kept in the tests as the reference the two-site loop (`telepass.loop.run_sites`) must match
+Kept in the tests as the reference the two-site loop (`telepass.sim.loop.run_sites`) must match
 bit for bit on the ideal channel (tests/unit/test_block_kernel.py); it shares the plant step
-with the library (`telepass.kernel`), so it checks the controller/TDPC composition.
+with the library (`telepass.sim.plant`), so it checks the controller/TDPC composition.
 """
 
 import math
@@ -10,12 +10,13 @@ import math
 import numpy as np
 from numba import njit
 
-from telepass.controllers import controller_forces
-from telepass.gains import gain_matrix
-from telepass.kernel import DIVERGENCE_LIMIT, N_STATE, Plant, _port_forces, _rk4_period
-from telepass.scenario import Scenario
-from telepass.setpoints import setpoint_parameters, setpoint_stage, setpoint_table
-from telepass.signals import (
+from telepass.config.presets import TdpcOptions, dissipation_code, energy_scale, max_damping
+from telepass.config.schema import Scenario
+from telepass.controllers.apply import controller_forces
+from telepass.controllers.gains import gain_matrix
+from telepass.sim.plant import DIVERGENCE_LIMIT, N_STATE, Plant, _port_forces, _rk4_period
+from telepass.sim.setpoints import setpoint_parameters, setpoint_stage, setpoint_table
+from telepass.sim.signals import (
     F_E,
     F_H,
     F_M,
@@ -32,15 +33,11 @@ from telepass.signals import (
     W_M,
     W_S,
 )
-from telepass.simulate import force_noise, run_substeps
-from telepass.tdpc import (
-    TdpcOptions,
+from telepass.sim.simulate import force_noise, run_substeps
+from telepass.sim.tdpc import (
     actuator_energy,
     balance_update,
-    dissipation_code,
-    energy_scale,
     kinetic_coenergy,
-    max_damping,
     modulated_damping,
     viscous_dissipation,
 )
@@ -65,7 +62,7 @@ def run_kernel(dev, q0, human, sp, wall, starts, stiffs, G, tdpc, hardware, nois
     """Simulate samples k = 0 .. n_periods into `out` (len(SIGNALS) x n_periods+1).
 
     dev = (M_m, B_m, M_s, B_s); q0 = (q_m, q_s) at rest; human = (K_h, B_h, *the set-point's
-    `telepass.setpoints.setpoint_parameters`); sp = set-point and rate (2 x
+    `telepass.sim.setpoints.setpoint_parameters`); sp = set-point and rate (2 x
     n_periods*2*n_sub+1) at t = i T / (2 n_sub), or None to compute them from `human` (a
     separate compilation, the same numbers bit for bit); wall = (q_w, B_e); starts/stiffs =
     stiffness schedule; G = 2x6 controller gains;

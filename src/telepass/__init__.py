@@ -13,7 +13,7 @@ from telepass.errors import ScenarioError
 
 __all__ = ["Result", "Scenario", "ScenarioError", "__version__", "design", "load_scenario",
            "simulate", "sweep"]
-_LAZY = {"Result": "telepass.result", "Scenario": "telepass.scenario"}
+_LAZY = {"Result": "telepass.sim.result", "Scenario": "telepass.config.schema"}
 
 
 def __getattr__(name: str):

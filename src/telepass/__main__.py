@@ -1,3 +1,3 @@
-from telepass.cli import main
+from telepass.cli.main import main
 
 main()

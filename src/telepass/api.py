@@ -23,9 +23,9 @@ from telepass.errors import ScenarioError
 if TYPE_CHECKING:
     import xarray as xr
 
-    from telepass.executors import DaskExecutor, LocalExecutor
-    from telepass.result import Result
-    from telepass.scenario import Scenario
+    from telepass.config.schema import Scenario
+    from telepass.sim.result import Result
+    from telepass.studies.sweep.executors import DaskExecutor, LocalExecutor
 
 _OPTION = re.compile(r"--([a-z][a-z-]*)")
 
@@ -35,7 +35,7 @@ def load_scenario(name_or_path: Scenario | str | os.PathLike[str],
     """A validated scenario from a built-in name (`"paper"`, `"free-space"`), a TOML path or
     a Scenario, with `overrides` applied: `{"controller.kp": 3000.0}` or
     `["controller.kp=3000"]` (values parsed as TOML, a bare word is a string)."""
-    from telepass.loading import load_scenario as load
+    from telepass.config.loading import load_scenario as load
 
     scenario = _scenario_argument(name_or_path)
     with _api_errors():
@@ -45,7 +45,7 @@ def load_scenario(name_or_path: Scenario | str | os.PathLike[str],
 def simulate(scenario: Scenario | str | os.PathLike[str], tdpc: str | None = None) -> Result:
     """Run one scenario (a Scenario, built-in name or TOML path); `tdpc`, a preset name,
     replaces the scenario's preset."""
-    from telepass.simulate import simulate as run
+    from telepass.sim.simulate import simulate as run
 
     scenario = _scenario_argument(scenario)
     if tdpc is not None and not isinstance(tdpc, str):
@@ -69,8 +69,8 @@ def sweep(scenario: Scenario | str | os.PathLike[str], grid: Mapping[str, Any],
     writes `sweep.nc`, `sweep.csv` and resumable chunks there. `progress(done, total)` is
     called as runs finish. `overrides` are applied to `scenario` and recorded in the outputs.
     """
-    from telepass.executors import DaskExecutor, LocalExecutor
-    from telepass.sweeps import sweep as run
+    from telepass.studies.sweep.executors import DaskExecutor, LocalExecutor
+    from telepass.studies.sweep.run import sweep as run
 
     scenario = _scenario_argument(scenario)
     if not isinstance(grid, Mapping):
@@ -112,7 +112,7 @@ def design(scenario: Scenario | str | os.PathLike[str], ke_max: float | None = N
     (Ns/m, >= 0) its dampers. `model`: `continuous` (the paper's) or `sampled` (the two-port as
     the kernel runs it)."""
     from telepass.analysis.design import design_report
-    from telepass.loading import load_scenario
+    from telepass.config.loading import load_scenario
 
     scenario = _scenario_argument(scenario)
     if ke_max is not None and (isinstance(ke_max, bool) or not isinstance(ke_max, int | float)):
@@ -126,7 +126,7 @@ def design(scenario: Scenario | str | os.PathLike[str], ke_max: float | None = N
 
 
 def _scenario_argument(value: Any) -> Any:
-    from telepass.scenario import Scenario
+    from telepass.config.schema import Scenario
 
     if isinstance(value, Scenario | str | os.PathLike):
         return value

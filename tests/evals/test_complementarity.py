@@ -8,8 +8,8 @@ Expected numbers: the guaranteed stiffness 505.67 N/m is the BEP root for mu*lam
 import pytest
 from tests.linear_contact import check_map_against_linear_model
 
-from telepass.complementarity import complementarity, summary_markdown
-from telepass.loading import load_scenario
+from telepass.config.loading import load_scenario
+from telepass.studies.complementarity import complementarity, summary_markdown
 
 
 @pytest.fixture(scope="module")

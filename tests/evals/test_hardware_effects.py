@@ -4,7 +4,7 @@ Reference: the ideal runs of the same presets (the Section VI reproduction)."""
 
 import pytest
 
-from telepass.hardware_effects import hardware_markdown, hardware_runs
+from telepass.studies.hardware_effects import hardware_markdown, hardware_runs
 
 
 @pytest.fixture(scope="module")

@@ -61,7 +61,7 @@ def test_delayed_sampled_poles_give_the_kernel_decay_and_growth_rates():
 
     from telepass.analysis.sampled_poles import closed_loop_poles
     from telepass.analysis.twoport import Chain
-    from telepass.simulate import simulate
+    from telepass.sim.simulate import simulate
 
     base = {"human.stiffness": 20.0, "human.damping": 20.0, "tdpc.preset": "none",
             "human.setpoint": {"type": "constant", "position": -0.5},

@@ -11,9 +11,9 @@ segment) got wrong: single passive rebounds off stiff walls were called instabil
 import pytest
 from tests.linear_contact import check_map_against_linear_model
 
-from telepass.complementarity import complementarity, summary_markdown
-from telepass.loading import load_scenario
-from telepass.simulate import simulate
+from telepass.config.loading import load_scenario
+from telepass.sim.simulate import simulate
+from telepass.studies.complementarity import complementarity, summary_markdown
 
 DEVICE = ["master.mass=0.1", "master.damping=0.5", "slave.mass=2.0", "slave.damping=20.0",
           "controller.force_scale=0.06"]

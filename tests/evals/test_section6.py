@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import telepass
-from telepass.reproduce import reproduce
+from telepass.studies.reproduce import reproduce
 
 
 @pytest.fixture(scope="module")

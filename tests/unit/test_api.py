@@ -105,7 +105,7 @@ def test_import_telepass_loads_nothing_heavy_and_keeps_its_functions():
     code = ("import sys, telepass\n"
             "heavy = [m for m in ('numpy', 'numba', 'scipy', 'matplotlib', 'xarray', 'dask',"
             " 'pydantic') if m in sys.modules]\n"
-            "import telepass.simulate, telepass.sweeps\n"
+            "import telepass.sim.simulate, telepass.studies.sweep.run\n"
             "print(heavy, callable(telepass.simulate), telepass.Scenario.__name__)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout

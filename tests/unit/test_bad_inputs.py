@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from telepass import executors
-from telepass.cli import app
-from telepass.tomltext import MAX_FILE_BYTES
+from telepass.cli.main import app
+from telepass.config.tomltext import MAX_FILE_BYTES
+from telepass.studies.sweep import executors
 
 runner = CliRunner()
 PAPER = """

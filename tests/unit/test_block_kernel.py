@@ -1,4 +1,4 @@
-"""The two-site loop (telepass.loop) against the previous fused kernel, bit for bit.
+"""The two-site loop (telepass.sim.loop) against the previous fused kernel, bit for bit.
 
 `tests.reference_kernel.run_kernel` is the kernel every earlier result came from; on the
 ideal channel the loop of two sites must reproduce it exactly, for every preset, controller and
@@ -11,10 +11,10 @@ import pytest
 from tests.reference_kernel import reference_inputs, run_kernel
 
 import telepass
-from telepass.loop import run_sites
-from telepass.signals import N_PAPER_SIGNALS, SIGNALS
-from telepass.simulate import site_inputs
-from telepass.tdpc import PRESETS, resolve
+from telepass.config.presets import PRESETS, resolve
+from telepass.sim.loop import run_sites
+from telepass.sim.signals import N_PAPER_SIGNALS, SIGNALS
+from telepass.sim.simulate import site_inputs
 
 # the paper's presets: the ones the fused kernel knows (the per-port ones are tested elsewhere)
 PAPER_PRESETS = [name for name, p in PRESETS.items() if p["balance"] == "single"]
@@ -81,8 +81,8 @@ def test_a_constant_delay_gives_each_site_the_other_sample_of_delay_ago():
 
 
 def test_energy_of_skipped_packets_still_reaches_the_balance():
-    from telepass.loop import _held
-    from telepass.sites import Packet
+    from telepass.sim.loop import _held
+    from telepass.sim.sites import Packet
 
     # columns: q, v, F, dH, dK, dR, then the accumulated E_in and E_need
     packets = np.array([[0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 1.0, 0.5],

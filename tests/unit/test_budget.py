@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 
 import telepass
-from telepass import budget
-from telepass.budget import MAX_RUN_BYTES, check_run_bytes, run_bytes
-from telepass.contact import PRESS_FIELDS
-from telepass.metrics import press_capacity
-from telepass.signals import SIGNALS
-from telepass.simulate import plant_substeps, site_inputs
+from telepass.metrics.contact import PRESS_FIELDS
+from telepass.metrics.summary import press_capacity
+from telepass.sim import budget
+from telepass.sim.budget import MAX_RUN_BYTES, check_run_bytes, run_bytes
+from telepass.sim.signals import SIGNALS
+from telepass.sim.simulate import plant_substeps, site_inputs
 
-simulate_module = importlib.import_module("telepass.simulate")  # not the function
+simulate_module = importlib.import_module("telepass.sim.simulate")  # not the function
 
 
 def test_the_paper_run_needs_its_arrays_press_table_and_setpoint_table():

@@ -12,8 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from telepass.channel import Direction, arrivals
-from telepass.delays import to_samples
+from telepass.sim.channel import Direction, arrivals
+from telepass.sim.delays import to_samples
 
 RATE = 1000.0
 
@@ -111,8 +111,8 @@ def test_same_seed_same_table_other_seed_other_table():
 
 
 def test_scenario_channel_keys_apply_to_both_directions_unless_overridden():
+    from telepass.config.loading import load_scenario
     from telepass.errors import ScenarioError
-    from telepass.loading import load_scenario
 
     assert load_scenario("paper").channel.ideal  # no [channel] table: the ideal channel
     sc = load_scenario("paper", ["channel.delay=0.05", "channel.backward.loss=0.1",
@@ -128,8 +128,8 @@ def test_scenario_channel_keys_apply_to_both_directions_unless_overridden():
 
 
 def test_unreachable_gilbert_elliott_losses_are_refused():
+    from telepass.config.loading import load_scenario
     from telepass.errors import ScenarioError
-    from telepass.loading import load_scenario
 
     # bursts of 3 packets need a good packet between them on average: loss < 3 / 4
     with pytest.raises(ScenarioError, match="channel.loss: 0.9 is not reachable"):

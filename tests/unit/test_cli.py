@@ -7,7 +7,7 @@ import sys
 import pytest
 from typer.testing import CliRunner
 
-from telepass.cli import app
+from telepass.cli.main import app
 
 runner = CliRunner()
 

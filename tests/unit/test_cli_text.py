@@ -2,17 +2,16 @@
 `[/x]`, `[bold]` or an emoji code such as `:b:` neither crashes a table, a progress bar or a
 summary nor is interpreted."""
 
-from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
 import telepass
-from telepass.cli import app
+from telepass.cli.main import app
 
 runner = CliRunner()
 NAME = "p[/x] [bold]b[/bold] :b:"
-PAPER_TOML = (Path(telepass.__file__).parent / "scenarios" / "paper.toml").read_text()
+PAPER_TOML = telepass.config.loading.builtin_text("paper")
 
 
 @pytest.fixture

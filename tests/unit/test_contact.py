@@ -4,7 +4,7 @@ Each trajectory is a list of phases: a flight of given length and height (a half
 the wall) or a contact of given length and peak penetration (a half sine into it); a half
 sine of size p over n samples is entered and left at about p pi / n samples, so an impact's
 speed is p pi / n * 1000 m/s. The expected press counts, rebounds and verdicts follow from the
-rules in `telepass.contact` with press_gap = 0.3 s, rebound_fraction = 5 %, rebound_floor =
+rules in `telepass.metrics.contact` with press_gap = 0.3 s, rebound_fraction = 5 %, rebound_floor =
 1 um, decay_ratio = 0.9.
 """
 
@@ -13,7 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from telepass.contact import (
+from telepass.config.loading import load_scenario
+from telepass.metrics.contact import (
     PRESS_FIELDS,
     VERDICTS,
     classify,
@@ -21,7 +22,6 @@ from telepass.contact import (
     default_press_gap,
     press_table,
 )
-from telepass.loading import load_scenario
 
 RATE = 1000.0
 PARAMS = np.array([0.3, 0.05, 1e-6, 0.9])

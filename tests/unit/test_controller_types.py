@@ -10,11 +10,11 @@ from tests.oracle import simulate_slowly
 
 import telepass
 from telepass.analysis.design import design_report, has_closed_form
-from telepass.analysis.four_channel import four_channel_hybrid, lawrence_hybrid
 from telepass.analysis.twoport import Chain, hybrid
-from telepass.controllers import controller_forces
-from telepass.gains import four_channel_blocks, gain_matrix
-from telepass.scenario import PD, Controller, FourChannelBlocks
+from telepass.config.schema import PD, Controller, FourChannelBlocks
+from telepass.controllers.apply import controller_forces
+from telepass.controllers.four_channel import four_channel_hybrid, lawrence_hybrid
+from telepass.controllers.gains import four_channel_blocks, gain_matrix
 
 PF = Controller(type="position-force", kp=4000.0, kv=80.0, position_scale=0.75, force_scale=0.5)
 Y = (0.1, 0.07, 0.4, 0.2, 7.7, 3.0)  # q_m, q_s, v_m, v_s, F_h, F_e
@@ -181,8 +181,8 @@ def test_a_user_gain_matrix_agrees_with_the_slow_oracle(preset):
 
 def test_per_port_presets_need_a_slave_that_follows_the_master():
     # the new position-position's slave row: sensitivity Kp mu T + Kv mu = 3 + 60 = 63 N s/m
-    from telepass.sites import site_parameters
-    from telepass.tdpc import resolve
+    from telepass.config.presets import resolve
+    from telepass.sim.sites import site_parameters
 
     sc = telepass.load_scenario("paper", {"controller.type": "position-position"})
     _, slave = site_parameters(sc, resolve(sc.tdpc, "delayed"))
@@ -210,8 +210,8 @@ LOW_PASS = {"controller.type": "state-space", "controller.A": [[A_LP]],
 
 
 def test_state_space_site_command_by_hand():
-    from telepass.sites import Packet, command, initial_state, site_parameters
-    from telepass.tdpc import resolve
+    from telepass.config.presets import resolve
+    from telepass.sim.sites import Packet, command, initial_state, site_parameters
 
     sc = telepass.load_scenario("paper", LOW_PASS)
     master, _ = site_parameters(sc, resolve(sc.tdpc, "none"))
@@ -228,7 +228,7 @@ def test_state_space_site_command_by_hand():
 
 
 def test_state_space_transfer_by_hand():
-    from telepass.gains import state_space, static_gain, transfer
+    from telepass.controllers.gains import state_space, static_gain, transfer
 
     sc = telepass.load_scenario("paper", LOW_PASS)
     z = np.exp(1j * np.array([0.01, 0.3, np.pi]))
@@ -311,7 +311,7 @@ USER_TYPES = {
 
 @pytest.mark.parametrize("name", list(USER_TYPES))
 def test_every_type_runs_the_presets_design_sweep_and_complementarity(name, tmp_path):
-    from telepass.complementarity import complementarity
+    from telepass.studies.complementarity import complementarity
 
     sc = telepass.load_scenario("paper", {**SHORT, **USER_TYPES[name]})
     for preset in ("none", "standard", "extended-full", "extended", "extended-conservative"):
@@ -347,15 +347,15 @@ def test_the_four_channel_matrix_as_gains_differs_from_it_only_in_the_mu_lambda_
 
 
 def test_the_sites_padding_is_max_order():
-    from telepass.scenario import MAX_ORDER
-    from telepass.sites import SiteParams, SiteState, site_from_row, site_row
+    from telepass.config.schema import MAX_ORDER
+    from telepass.sim.sites import SiteParams, SiteState, site_from_row, site_row
 
     defaults = SiteParams._field_defaults
     assert len(defaults["ss_A"]) == MAX_ORDER**2 and len(defaults["ss_B"]) == MAX_ORDER * 6
     assert len(defaults["ss_C"]) == MAX_ORDER == len(SiteState._field_defaults["xc"])
     # a state-space site survives the batch's row form
-    from telepass.sites import site_parameters
-    from telepass.tdpc import resolve
+    from telepass.config.presets import resolve
+    from telepass.sim.sites import site_parameters
 
     sc = telepass.load_scenario("paper", LOW_PASS)
     for p in site_parameters(sc, resolve(sc.tdpc, "extended")):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import telepass
-from telepass.tdpc import default_max_damping, sampled_damping_limit
+from telepass.config.presets import default_max_damping, sampled_damping_limit
 
 PRESETS = ["standard", "extended", "extended-conservative"]
 

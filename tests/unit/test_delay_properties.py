@@ -1,7 +1,7 @@
 """The per-port presets over random channels (hypothesis; 200 examples each in CI).
 
 Delay 0-500 ms one way, jitter of every distribution, Bernoulli and Gilbert-Elliott losses with
-bursts, both orders, P-F and P-P, on the paper's devices and walls (telepass.ports states the
+bursts, both orders, P-F and P-P, on the paper's devices and walls (telepass.sim.ports states the
 bookkeeping these properties follow from).
 """
 

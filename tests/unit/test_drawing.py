@@ -1,4 +1,5 @@
-"""Figure files drawn by `telepass.figures.Drawing`: in its helper processes (Linux, more than
+"""Figure files drawn by `telepass.plotting.style.Drawing`: in its helper processes (Linux, more
+than
 one core) the same bytes as here, errors and warnings reach the command, nothing is left
 running."""
 
@@ -9,8 +10,8 @@ from functools import partial
 
 import pytest
 
-from telepass import figures
-from telepass.figures import Drawing
+from telepass.plotting import style as figures
+from telepass.plotting.style import Drawing
 
 
 def _line(n: int, path) -> None:
@@ -60,7 +61,7 @@ def test_warnings_of_a_job_are_shown_by_the_command():
 
 
 def test_closing_before_render_stops_the_helper_at_once():
-    drawing = Drawing(["telepass.plots"])
+    drawing = Drawing(["telepass.plotting.runs"])
     process = drawing._process
     drawing.close()
     assert process is None or not process.is_alive()

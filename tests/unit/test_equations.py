@@ -3,13 +3,11 @@
 import numpy as np
 import pytest
 
-from telepass.controllers import controller_forces, gain_matrix
-from telepass.models import device_acceleration
-from telepass.scenario import Controller
-from telepass.tdpc import (
-    ALWAYS,
-    NEVER,
-    WHEN_NEGATIVE,
+from telepass.config.presets import ALWAYS, NEVER, WHEN_NEGATIVE
+from telepass.config.schema import Controller
+from telepass.controllers.apply import controller_forces, gain_matrix
+from telepass.sim.models import device_acceleration
+from telepass.sim.tdpc import (
     actuator_energy,
     balance_update,
     kinetic_coenergy,

@@ -10,7 +10,7 @@ import psutil
 import pytest
 
 import telepass
-from telepass.executors import MAX_LOCAL_WORKERS, DaskExecutor, LocalExecutor
+from telepass.studies.sweep.executors import MAX_LOCAL_WORKERS, DaskExecutor, LocalExecutor
 
 
 @pytest.mark.parametrize("address", ["tcp://127.0.0.1:8786", "tcp://scheduler", "tcp://[::1]:1",

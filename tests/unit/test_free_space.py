@@ -7,7 +7,7 @@ import pytest
 from typer.testing import CliRunner
 
 import telepass
-from telepass.cli import app
+from telepass.cli.main import app
 
 
 def test_a_scenario_without_a_wall_has_no_contact_and_no_wall_line():

@@ -9,8 +9,7 @@ from hypothesis import strategies as st
 
 import telepass
 
-PAPER = tomllib.loads((telepass.loading.resources.files("telepass.scenarios") / "paper.toml")
-                      .read_text())
+PAPER = tomllib.loads(telepass.config.loading.builtin_text("paper"))
 KEYS = ["name", "duration", "sample_rate", "master", "slave", "mass", "damping", "controller",
         "type", "kp", "kv", "position_scale", "force_scale", "human", "stiffness", "setpoint",
         "amplitude", "frequency", "environment", "wall_position", "segments", "start", "tdpc",

@@ -3,7 +3,7 @@
 import pytest
 
 import telepass
-from telepass.grid import check_axes, grid_points, parse_grid, parse_spec
+from telepass.studies.sweep.grid import check_axes, grid_points, parse_grid, parse_spec
 
 
 def test_linear_range_includes_both_ends():

@@ -5,10 +5,10 @@ import pytest
 from tests.reference_kernel import reference_inputs, run_kernel
 
 import telepass
-from telepass.setpoints import setpoint_table
-from telepass.signals import SIGNALS
-from telepass.simulate import plant_substeps
-from telepass.tdpc import resolve
+from telepass.config.presets import resolve
+from telepass.sim.setpoints import setpoint_table
+from telepass.sim.signals import SIGNALS
+from telepass.sim.simulate import plant_substeps
 
 FREE = {"duration": 1.0, "environment.segments.1.start": 0.5,
         "environment.wall_position": -5.0}  # the slave never reaches the wall

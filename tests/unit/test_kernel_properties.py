@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 from tests.oracle import simulate_slowly
 
 import telepass
-from telepass.scenario import PRESET_NAMES
-from telepass.tdpc import PRESETS
+from telepass.config.presets import PRESETS
+from telepass.config.schema import PRESET_NAMES
 
 SINGLE_BALANCE = [name for name in PRESET_NAMES if PRESETS[name]["balance"] == "single"]
 
@@ -92,7 +92,7 @@ def test_each_damper_force_opposes_the_velocity_it_was_computed_from(chain, hw, 
 
 @given(chain=chains, hw=hardware, preset=st.sampled_from(["delayed", "delayed-extended"]))
 def test_the_slave_passivity_controller_only_takes_force_away(chain, hw, preset):
-    # the per-port slave controller moves its command towards 0 (telepass.ports.fit_output),
+    # the per-port slave controller moves its command towards 0 (telepass.sim.ports.fit_output),
     # never past it: the force it holds has the command's sign and at most its size
     r = telepass.simulate(_scenario(chain, hw), preset)
     held = r.F_s + r.F_pas_s

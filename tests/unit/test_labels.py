@@ -7,12 +7,12 @@ import pytest
 from typer.testing import CliRunner
 
 import telepass
-from telepass.cli import app
-from telepass.scenario import PRESET_NAMES, Tdpc
-from telepass.tdpc import resolve
+from telepass.cli.main import app
+from telepass.config.presets import resolve
+from telepass.config.schema import PRESET_NAMES, Tdpc
 
 runner = CliRunner()
-PAPER_TOML = (telepass.loading.resources.files("telepass.scenarios") / "paper.toml").read_text()
+PAPER_TOML = telepass.config.loading.builtin_text("paper")
 
 
 @pytest.mark.parametrize("preset", PRESET_NAMES)

@@ -1,14 +1,13 @@
 """Scenario files, built-ins and --set overrides; every bad input is one clear ScenarioError."""
 
-from pathlib import Path
 
 import pytest
 
 import telepass
-from telepass import loading
-from telepass.loading import builtin_names
+from telepass.config import loading
+from telepass.config.loading import builtin_names
 
-PAPER_TOML = (Path(telepass.__file__).parent / "scenarios" / "paper.toml").read_text()
+PAPER_TOML = telepass.config.loading.builtin_text("paper")
 
 
 def test_builtin_paper_is_table_i_and_section_vi():

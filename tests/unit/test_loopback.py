@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from telepass.channel import tables
-from telepass.cli import app
-from telepass.loading import load_scenario
+from telepass.cli.main import app
+from telepass.config.loading import load_scenario
 from telepass.realtime.loopback import LoopbackError, Settings, report, run_loopback
+from telepass.sim.channel import tables
 
 runner = CliRunner()
 TOLERANT = {"watchdog": 30.0, "peer_timeout": 10.0}  # a loaded test machine may stall a loop

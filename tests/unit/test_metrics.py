@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from telepass.contact import PRESS_FIELDS, VERDICTS
-from telepass.loading import load_scenario
-from telepass.metrics import RUN_FIELDS, SEGMENT_FIELDS, metrics_dict, row_length, summarise
-from telepass.signals import (
+from telepass.config.loading import load_scenario
+from telepass.metrics.contact import PRESS_FIELDS, VERDICTS
+from telepass.metrics.summary import RUN_FIELDS, SEGMENT_FIELDS, metrics_dict, row_length, summarise
+from telepass.sim.signals import (
     F_E,
     F_H,
     F_PAS,

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from telepass.models import human_force, stiffness_at, wall_force
+from telepass.sim.models import human_force, stiffness_at, wall_force
 
 
 def test_wall_pushes_only_while_in_contact():

@@ -12,11 +12,11 @@ import pytest
 from typer.testing import CliRunner
 
 import telepass
-from telepass import outlock
-from telepass.cli import app
-from telepass.outdirs import default_out, slug
-from telepass.outlock import LOCK
-from telepass.outputs import RECORD, OutputDir
+from telepass.cli.main import app
+from telepass.io import lock as outlock
+from telepass.io.lock import LOCK
+from telepass.io.outdirs import default_out, slug
+from telepass.io.outputs import RECORD, OutputDir
 
 runner = CliRunner()
 SHORT = ["--set", "duration=0.5", "--set", "environment.segments.1.start=0.25", "--tdpc", "none"]
@@ -74,8 +74,8 @@ def test_a_failed_write_keeps_the_old_file_and_leaves_no_partial_one(tmp_path):
 def test_scenario_files_are_data_not_code(tmp_path):
     # A value that looks like code stays a string; nothing is evaluated or imported.
     path = tmp_path / "s.toml"
-    path.write_text((telepass.loading.resources.files("telepass.scenarios") / "paper.toml")
-                    .read_text().replace('name = "paper"', 'name = "__import__(\'os\')"'))
+    path.write_text(telepass.config.loading.builtin_text("paper")
+                    .replace('name = "paper"', 'name = "__import__(\'os\')"'))
     assert telepass.load_scenario(path).name == "__import__('os')"
 
 
@@ -278,7 +278,7 @@ def test_a_file_that_appears_during_the_write_is_not_clobbered(tmp_path):
 
 def test_the_cli_refuses_in_one_line_a_file_that_appeared_while_it_computed(tmp_path,
                                                                              monkeypatch):
-    module = importlib.import_module("telepass.simulate")  # telepass.simulate: the function
+    module = importlib.import_module("telepass.sim.simulate")  # telepass.simulate: the function
     real = module.simulate
 
     def simulate_then_someone_writes(*args, **kwargs):
@@ -315,7 +315,7 @@ def test_threads_writing_into_one_directory_lose_no_record_entry(tmp_path):
 
 HOLDER = """
 import sys, time
-from telepass.outputs import OutputDir
+from telepass.io.outputs import OutputDir
 out = OutputDir(sys.argv[1], "other")
 out.write_text("other.txt", "other\\n")
 print("holding", flush=True)

@@ -7,9 +7,9 @@ import pytest
 import telepass
 from telepass.analysis.bounds import bep_bound
 from telepass.analysis.design import bep_limit
-from telepass.complementarity_plots import plot_energy, plot_map
-from telepass.design_plots import plot_bound_map, plot_eta, plot_re_zin
-from telepass.plots import plot_balances, plot_compare, plot_run
+from telepass.plotting.complementarity import plot_energy, plot_map
+from telepass.plotting.design import plot_bound_map, plot_eta, plot_re_zin
+from telepass.plotting.runs import plot_balances, plot_compare, plot_run
 
 PRESETS = ("none", "standard", "extended")
 

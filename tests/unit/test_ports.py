@@ -1,9 +1,11 @@
-"""The per-port observer and passivity controllers (telepass.ports), with hand-computed values."""
+"""The per-port observer and passivity controllers (telepass.sim.ports), with hand-computed
+values."""
 
 import pytest
 
 import telepass
-from telepass.ports import (
+from telepass.config.presets import ALWAYS, NEVER, WHEN_NEGATIVE, resolve
+from telepass.sim.ports import (
     fit_output,
     master_force,
     observe,
@@ -11,7 +13,6 @@ from telepass.ports import (
     slave_correction,
     split,
 )
-from telepass.tdpc import ALWAYS, NEVER, WHEN_NEGATIVE, resolve
 
 
 def test_split_books_input_and_output_apart():

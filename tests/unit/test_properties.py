@@ -5,7 +5,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import telepass
-from telepass.tdpc import ALWAYS, NEVER, WHEN_NEGATIVE, balance_update, modulated_damping
+from telepass.config.presets import ALWAYS, NEVER, WHEN_NEGATIVE
+from telepass.sim.tdpc import balance_update, modulated_damping
 
 finite = st.floats(-10, 10, allow_nan=False)
 

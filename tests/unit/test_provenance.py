@@ -13,12 +13,12 @@ import xarray as xr
 from typer.testing import CliRunner
 
 import telepass
-from telepass import jsontext
-from telepass.cli import app
-from telepass.jsontext import to_json
-from telepass.reproduce import reproduce
-from telepass.scenario import Scenario
-from telepass.tdpc import resolve
+from telepass.cli.main import app
+from telepass.config.presets import resolve
+from telepass.config.schema import Scenario
+from telepass.io import jsontext
+from telepass.io.jsontext import to_json
+from telepass.studies.reproduce import reproduce
 
 runner = CliRunner()
 SHORT = ["--set", "duration=0.5", "--set", "environment.segments.1.start=0.25",

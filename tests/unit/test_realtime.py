@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from telepass.channel import tables
-from telepass.loading import load_scenario
+from telepass.config.loading import load_scenario
+from telepass.config.presets import PRESETS, resolve
 from telepass.realtime import (
     Device,
     HapticDeviceAdapter,
@@ -29,9 +29,9 @@ from telepass.realtime.codec import (
     encode,
 )
 from telepass.realtime.step import command_into, sense_into, state_of, state_row
-from telepass.simulate import simulate
-from telepass.sites import at_rest, command, initial_state, sense, site_parameters, site_row
-from telepass.tdpc import PRESETS, resolve
+from telepass.sim.channel import tables
+from telepass.sim.simulate import simulate
+from telepass.sim.sites import at_rest, command, initial_state, sense, site_parameters, site_row
 
 SHORT = ["duration=2.0", "environment.segments.1.start=1.0"]  # both walls, in two seconds
 CHANNELS = {

@@ -11,7 +11,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 import telepass
-from telepass.scenario import Scenario
+from telepass.config.schema import Scenario
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ text whichever the block size."""
 import csv
 
 import telepass
-from telepass import result as result_module
+from telepass.sim import result as result_module
 
 
 def test_blocks_of_rows_write_the_same_csv(tmp_path, monkeypatch):

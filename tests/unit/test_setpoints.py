@@ -8,9 +8,10 @@ from hypothesis import strategies as st
 from tests.reference_kernel import reference_inputs, run_kernel
 
 import telepass
-from telepass import setpoints
-from telepass.scenario import ConstantSetpoint, SineSetpoint
-from telepass.setpoints import (
+from telepass.config.presets import resolve
+from telepass.config.schema import ConstantSetpoint, SineSetpoint
+from telepass.sim import setpoints
+from telepass.sim.setpoints import (
     TABLE_MAX_BYTES,
     setpoint_parameters,
     setpoint_stage,
@@ -18,8 +19,7 @@ from telepass.setpoints import (
     stage_count,
     table_bytes,
 )
-from telepass.signals import SIGNALS
-from telepass.tdpc import resolve
+from telepass.sim.signals import SIGNALS
 
 
 def test_sine_setpoint_and_rate():

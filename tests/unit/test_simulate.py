@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import telepass
-from telepass.simulate import plant_substeps
+from telepass.sim.simulate import plant_substeps
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""The per-sample site steps (telepass.sites) on hand-computed values.
+"""The per-sample site steps (telepass.sim.sites) on hand-computed values.
 
 Paper parameters (Table I): M_m = 0.64 kg, B_m = 3.4 Ns/m, M_s = 0.61 kg, B_s = 11 Ns/m,
 Kp = 4000 N/m, Kv = 80 Ns/m, mu = 0.75, lam = 0.5; 1 kHz (T = 1 ms).
@@ -6,9 +6,9 @@ Kp = 4000 N/m, Kv = 80 Ns/m, mu = 0.75, lam = 0.5; 1 kHz (T = 1 ms).
 
 import pytest
 
-from telepass.loading import load_scenario
-from telepass.sites import Packet, SiteState, command, initial_state, sense, site_parameters
-from telepass.tdpc import resolve
+from telepass.config.loading import load_scenario
+from telepass.config.presets import resolve
+from telepass.sim.sites import Packet, SiteState, command, initial_state, sense, site_parameters
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +73,7 @@ def test_the_held_force_saturates_at_the_actuator_limit():
 
 
 def test_a_site_survives_the_round_trip_through_a_batch_row():
-    from telepass.sites import site_from_row, site_row
+    from telepass.sim.sites import site_from_row, site_row
 
     sc = load_scenario("paper", ["sensors.force_noise=0.1", "tdpc.damper_location=both"])
     for site in site_parameters(sc, resolve(sc.tdpc, "extended")):

@@ -13,11 +13,12 @@ import pytest
 import xarray as xr
 
 import telepass
-from telepass import sweep_chunks, sweep_memory
-from telepass.executors import IN_FLIGHT, DaskExecutor, LocalExecutor
-from telepass.metrics import flatten
-from telepass.signals import SIGNALS
-from telepass.sweeps import chunk_size, memory_need, metric_columns
+from telepass.metrics.summary import flatten
+from telepass.sim.signals import SIGNALS
+from telepass.studies.sweep import chunks as sweep_chunks
+from telepass.studies.sweep import memory as sweep_memory
+from telepass.studies.sweep.executors import IN_FLIGHT, DaskExecutor, LocalExecutor
+from telepass.studies.sweep.run import chunk_size, memory_need, metric_columns
 
 # kp = 1e6 diverges without TDPC (see test_simulate); 2 s runs keep the tests short.
 GRID = {"controller.kp": [4000.0, 1e6], "environment.segments.1.stiffness": "500:3000:3log"}
@@ -277,7 +278,7 @@ def test_chunks_of_another_telepass_version_are_rerun(tiny, tiny_reference, tmp_
     _, reference, _ = tiny_reference
     out = tmp_path / "s"
     shutil.copytree(reference, out)
-    monkeypatch.setattr(telepass.provenance, "__version__", "0.1.0+other")
+    monkeypatch.setattr(telepass.io.provenance, "__version__", "0.1.0+other")
     progress = []
     telepass.sweep(tiny, TINY, PRESETS, executor=LocalExecutor(1), out=out,
                    keep_timeseries=True, progress=lambda d, n: progress.append(d))

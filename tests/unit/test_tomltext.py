@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 import telepass
-from telepass.tomltext import MAX_DEPTH, MAX_FILE_BYTES, parse, read_file
+from telepass.config.tomltext import MAX_DEPTH, MAX_FILE_BYTES, parse, read_file
 
 
 @pytest.fixture
@@ -29,14 +29,14 @@ def test_a_fifo_is_refused_without_waiting_for_a_writer(tmp_path, deadline):
     fifo = tmp_path / "scenario.toml"
     os.mkfifo(fifo)
     with pytest.raises(telepass.ScenarioError, match="cannot read: a FIFO, not a scenario file"):
-        telepass.loading.load_scenario(fifo)
+        telepass.config.loading.load_scenario(fifo)
 
 
 @pytest.mark.skipif(not Path("/dev/zero").exists(), reason="no /dev/zero here")
 def test_an_endless_device_is_refused_unread(deadline):
     with pytest.raises(telepass.ScenarioError,
                        match="/dev/zero: cannot read: a character device, not a scenario file"):
-        telepass.loading.load_scenario("/dev/zero")
+        telepass.config.loading.load_scenario("/dev/zero")
 
 
 def test_a_directory_is_refused(tmp_path):
@@ -89,11 +89,11 @@ def test_nesting_too_deep_for_the_parser_is_the_same_error():
 def test_an_override_value_is_held_to_the_same_depth():
     with pytest.raises(telepass.ScenarioError,
                        match="--set: controller.kp: nested more than"):
-        telepass.loading.load_scenario("paper", ["controller.kp=" + "[" * 5000 + "]" * 5000])
+        telepass.config.loading.load_scenario("paper", ["controller.kp=" + "[" * 5000 + "]" * 5000])
 
 
 def test_a_long_value_is_cut_in_the_message():
     with pytest.raises(telepass.ScenarioError) as err:
-        telepass.loading.load_scenario("paper", {"controller.kp": "x" * 10**6})
+        telepass.config.loading.load_scenario("paper", {"controller.kp": "x" * 10**6})
     assert len(str(err.value)) < 200
     assert "(1000002 characters)" in str(err.value)

@@ -25,9 +25,9 @@ from telepass.analysis.criteria import (
     refined_minimum,
     rhp_poles,
 )
-from telepass.analysis.design import chain_with_mu_lambda, largest_passing, search_margin
+from telepass.analysis.search import chain_with_mu_lambda, largest_passing, search_margin
 from telepass.analysis.twoport import Chain, hybrid
-from telepass.scenario import Scenario
+from telepass.config.schema import Scenario
 
 
 def fold(h: np.ndarray, Z_h0=0.0, Z_e0=0.0) -> np.ndarray:

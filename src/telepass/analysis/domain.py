@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import math
 
+from telepass.config.schema import Scenario
 from telepass.errors import ScenarioError
-from telepass.scenario import Scenario
 
 RATE_RANGE = (1e-60, 1e60)  # rad/s
 MAX_MU_LAMBDA = 1e12
@@ -35,7 +35,7 @@ def _gain_key(scenario: Scenario) -> str:
 def _matrix_rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
     """Rates of a gain matrix read entry by entry: sqrt(|G_q| / M) and |G_v| / M of each
     command on each position and velocity, M the commanded device's mass."""
-    from telepass.gains import static_gain
+    from telepass.controllers.gains import static_gain
 
     G = static_gain(scenario.controller)
     key = _gain_key(scenario)
@@ -108,7 +108,7 @@ def check_analysable(scenario: Scenario, model: str = "continuous") -> None:
 
 
 def _check_damping(scenario: Scenario, source: str) -> None:
-    from telepass.gains import static_gain
+    from telepass.controllers.gains import static_gain
 
     s, c = scenario.slave, scenario.controller
     G = static_gain(c)
@@ -158,7 +158,7 @@ def _check_operator_force(scenario: Scenario, source: str) -> None:
     """A slave command on F_h over a delayed channel: the open two-port's poles (v_m imposed)
     then need the master's delayed held command, which the models do not carry."""
     from telepass.analysis.twoport import channel_delays
-    from telepass.gains import gain_matrix
+    from telepass.controllers.gains import gain_matrix
 
     if channel_delays(scenario) == (0.0, 0.0):
         return

@@ -22,9 +22,9 @@ import numpy as np
 
 from telepass.analysis.sampled_poles import closed_loop_poles
 from telepass.analysis.twoport import MODELS, Chain, channel_report, hybrid
-from telepass.loading import load_scenario
-from telepass.scenario import Scenario
-from telepass.simulate import simulate
+from telepass.config.loading import load_scenario
+from telepass.config.schema import Scenario
+from telepass.sim.simulate import simulate
 
 GRIP_STIFFNESS, GRIP_DAMPING = 1000.0, 20.0  # N/m, Ns/m: the driving grip
 AMPLITUDE = 1e-3  # m, set-point sinusoid

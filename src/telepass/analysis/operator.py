@@ -15,10 +15,10 @@ from __future__ import annotations
 import numpy as np
 
 from telepass.analysis.criteria import POLE_TOL, Verdict, omega_grid, refined_minimum
-from telepass.analysis.design import largest_passing, search_margin
 from telepass.analysis.sampled_poles import closed_loop_poles
+from telepass.analysis.search import largest_passing, search_margin
 from telepass.analysis.twoport import Chain, hybrid
-from telepass.scenario import Scenario
+from telepass.config.schema import Scenario
 
 DAMPING_LIMIT = 1e6  # Ns/m: a chain needing more operator damping is reported as never passive
 
@@ -80,7 +80,7 @@ def operator_mu_lambda_max(scenario: Scenario, damping: float, stiffness: float,
                            mass: float = 0.0, model: str = "continuous") -> float | None:
     """Largest mu*lam for which the slave port is passive with this operator (lam varied, mu
     kept, as `design`'s other bounds); None when every mu*lam up to 1e12 passes."""
-    from telepass.analysis.design import chain_with_mu_lambda
+    from telepass.analysis.search import chain_with_mu_lambda
 
     return largest_passing(
         lambda x: search_margin(

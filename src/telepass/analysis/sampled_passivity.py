@@ -28,7 +28,7 @@ PORTS = (("master", 0, 0, 2), ("slave", 1, 1, 3))  # command row, own q column, 
 
 def local_loop(chain: Chain, port: str) -> tuple[float, float]:
     """(K, B) of the port's own loop: F = -(K q + B v) on its own position and velocity (a
-    state-space controller: its gains at z = 1, `telepass.gains.static_gain`)."""
+    state-space controller: its gains at z = 1, `telepass.controllers.gains.static_gain`)."""
     _, row, q_col, v_col = next(p for p in PORTS if p[0] == port)
     return -float(chain.G[row, q_col]), -float(chain.G[row, v_col])
 
@@ -36,11 +36,11 @@ def local_loop(chain: Chain, port: str) -> tuple[float, float]:
 def _loop_ratio(chain: Chain, port: str, T: float):
     """theta -> the Colgate ratio of the port's own loop: `colgate_ratio` of (K, B) for a
     static controller; for a state-space one H(z) = -(K_q(z) + K_v(z) (1 - z^-1) / T) with
-    K(z) its transfer (`telepass.gains.transfer`), through the same rotation."""
+    K(z) its transfer (`telepass.controllers.gains.transfer`), through the same rotation."""
     K, B = local_loop(chain, port)
     if chain.ss is None:
         return lambda theta: colgate_ratio(theta, K, B, T)
-    from telepass.gains import transfer
+    from telepass.controllers.gains import transfer
 
     _, row, q_col, v_col = next(p for p in PORTS if p[0] == port)
 

@@ -10,7 +10,7 @@ criteria's right-half-plane test applies unchanged.
 
 Channel delays (`Chain.delay_samples`, D_f and D_b whole samples): the master's command uses
 the slave's packet (q_s, v_s, F_e) of sample k - D_b and the slave's the master's (q_m, v_m, F_h)
-of sample k - D_f, as in the kernel (`telepass.loop`): each delayed packet is a shift register
+of sample k - D_f, as in the kernel (`telepass.sim.loop`): each delayed packet is a shift register
 of D packets in the state (3 D states per direction), so the closed loop stays exact at the
 samples. In the continuous model a constant delay makes the characteristic equation
 transcendental (infinitely many roots); its poles here are those of the delay replaced by a

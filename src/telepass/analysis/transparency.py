@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from telepass.analysis.twoport import Chain, environment_impedance, hybrid, input_impedance, z_width
-from telepass.scenario import Scenario
+from telepass.config.schema import Scenario
 
 BAND_LOW_HZ = 0.1
 N_BAND = 400

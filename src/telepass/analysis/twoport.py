@@ -1,5 +1,5 @@
 """Two-port of the chain master + controller + slave, from the same gain matrix that drives the
-simulation (`telepass.controllers.gain_matrix`), in one of two models:
+simulation (`telepass.controllers.apply.gain_matrix`), in one of two models:
 
 - ``continuous`` (the paper's): every controller term in continuous time, v = s q;
 - ``sampled`` (what the kernel runs): the devices stay continuous, each measurement the
@@ -8,12 +8,12 @@ simulation (`telepass.controllers.gain_matrix`), in one of two models:
   (held) force through the zero-order hold's phase e^{-sT/2} (forces computed at t_k from the
   measurements at t_k, held over [t_k, t_{k+1})). Valid up to Nyquist, w <= pi/T.
 
-Channel delays (the scenario's `[channel]`, `telepass.channel`): each site's command uses the
+Channel delays (the scenario's `[channel]`, `telepass.sim.channel`): each site's command uses the
 other site's newest received packet, so the terms of the master's command on the slave's
 measurements (q_s, v_s, F_e) carry the backward delay and those of the slave's command on the
 master's (q_m, v_m, F_h) the forward delay: e^{-s tau} in the continuous model (tau the constant
 delay in seconds), z^-D = e^{-s D T} in the sampled one (D the delay in whole samples,
-`telepass.delays.to_samples`, as the kernel rounds it). This is Lawrence's (1993) C1..C4
+`telepass.sim.delays.to_samples`, as the kernel rounds it). This is Lawrence's (1993) C1..C4
 channel blocks times e^{-sT_f} / e^{-sT_b} (research notes D.1, level 1 of C.3). Jitter and
 loss are not time-invariant: the model takes the constant part of the delay only.
 
@@ -29,9 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from telepass.delays import to_samples
-from telepass.gains import state_space, static_gain, transfer
-from telepass.scenario import Controller, Device, Scenario
+from telepass.config.schema import Controller, Device, Scenario
+from telepass.controllers.gains import state_space, static_gain, transfer
+from telepass.sim.delays import to_samples
 
 MODELS = ("continuous", "sampled")
 
@@ -49,7 +49,8 @@ class Chain:
     backward_difference: bool = True  # sampled velocities: backward differences (or measured)
     tau_f: float = 0.0  # s, forward (master -> slave) delay as modelled (sampled: D_f T)
     tau_b: float = 0.0  # s, backward (slave -> master) delay as modelled (sampled: D_b T)
-    # a state-space controller's (A, B, C, D) (`telepass.gains.state_space`) and its sample
+    # a state-space controller's (A, B, C, D) (`telepass.controllers.gains.state_space`) and its
+    # sample
     # period: its gains are K(z) = C (z I - A)^-1 B + D at z = e^{sT_c} in both models, and G
     # is K(1) (`static_gain`), the constant gain the rate estimates use
     ss: tuple | None = None
@@ -71,7 +72,7 @@ class Chain:
            sample_rate: float = 1000.0, velocity: str = "backward-difference",
            delays: tuple[float, float] = (0.0, 0.0)) -> Chain:
         """`delays`: the constant (forward, backward) channel delays in seconds; the sampled
-        model rounds them to whole samples as the kernel does (`telepass.delays.to_samples`)."""
+        model rounds them to whole samples as the kernel does (`telepass.sim.delays.to_samples`)."""
         if model not in MODELS:
             raise ValueError(f"unknown model {model!r} (one of {', '.join(MODELS)})")
         T = 1.0 / sample_rate if model == "sampled" else 0.0

@@ -12,14 +12,14 @@ Layout (version 1, little-endian, `struct` formats in brackets), 20 + 64 + 24 + 
     12      4     sample [I]: the sample whose measurement the payload is
     16      2     window [H]: W, the number of (dH, dK, dR) triples after the sums
     18      2     reserved (0)
-    20      64    payload [8d]: the `telepass.sites.Packet` fields q, v, F, dH, dK, dR, E_in,
+    20      64    payload [8d]: the `telepass.sim.sites.Packet` fields q, v, F, dH, dK, dR, E_in,
                   E_need of that sample (SI units: m, m/s, N, J)
     84      24    sums [3d]: dH, dK, dR accumulated over samples 0 .. sample
     108     24 W  window [3W d]: (dH, dK, dR) of samples sample-1, sample-2, ..., sample-W
     end-4   4     CRC-32 [I] (zlib.crc32) of all the bytes before it
 
 Why the window: when packets are lost or overtaken, the offline kernel's receiver adds the energy
-increments of every packet it skipped (`telepass.loop._held`). A live receiver can do the same,
+increments of every packet it skipped (`telepass.sim.loop._held`). A live receiver can do the same,
 bit for bit, when it skipped at most W packets: the newest packet carries the increments of the
 W samples before it. For a longer gap it uses the difference of the accumulated sums (exact to
 rounding) and counts it (`Receiver.approximated`). The default W = 48 keeps a datagram at
@@ -110,10 +110,10 @@ class Receiver:
     """One site's inbound side: checks datagrams and forms the packet the site holds.
 
     `receive` takes datagrams as they come; `held` (once per sample, before the command) returns
-    the packet to use, as `telepass.loop._held` forms it from the newest packet received.
+    the packet to use, as `telepass.sim.loop._held` forms it from the newest packet received.
     """
 
-    initial: tuple  # the packet held before the first arrives (`telepass.sites.at_rest`)
+    initial: tuple  # the packet held before the first arrives (`telepass.sim.sites.at_rest`)
     accepted: int = 0
     heartbeats: int = 0
     truncated: int = 0
@@ -157,7 +157,7 @@ class Receiver:
 
     def held(self, now: int | None = None) -> tuple:
         """The packet the site holds of the other at sample `now` (8 floats), as
-        `telepass.loop._held` forms it: the newest received, of a sample not after `now` (a
+        `telepass.sim.loop._held` forms it: the newest received, of a sample not after `now` (a
         site running late may have packets of the other's later samples: they wait); its
         energy increments summed with those of the packets it skipped; zero increments when
         nothing new arrived."""

@@ -10,7 +10,7 @@ A `Device` is what one site's loop talks to once per sample:
 
 `SimulatedDevice` is one half of the offline plant: the master with the scenario's operator
 (spring-damper to its set-point), or the slave with its environment (walls). It calls the
-offline kernel's own compiled RK4 period (`telepass.kernel._rk4_period`) on the full plant
+offline kernel's own compiled RK4 period (`telepass.sim.plant._rk4_period`) on the full plant
 state with the other device's force set to zero, and keeps only its own half (inside a period
 the two devices do not interact: each one's acceleration depends on its own port force and
 held actuator force only). So two simulated devices reproduce `telepass.simulate` bit for bit.
@@ -28,8 +28,8 @@ from typing import NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numba import njit
 
-from telepass.kernel import DIVERGENCE_LIMIT, N_STATE, Plant, _port_forces, _rk4_period
-from telepass.setpoints import setpoint_stage
+from telepass.sim.plant import DIVERGENCE_LIMIT, N_STATE, Plant, _port_forces, _rk4_period
+from telepass.sim.setpoints import setpoint_stage
 
 
 class Measurement(NamedTuple):
@@ -115,8 +115,8 @@ class SimulatedDevice:
     def from_scenario(cls, scenario, master: bool, n_sub: int | None = None,
                       setpoints: bool = True) -> SimulatedDevice:
         """This scenario's device (`setpoints`: the set-point table the offline run uses)."""
-        from telepass.setpoints import setpoint_table
-        from telepass.simulate import force_noise, plant, run_substeps
+        from telepass.sim.setpoints import setpoint_table
+        from telepass.sim.simulate import force_noise, plant, run_substeps
 
         n_sub = n_sub or run_substeps(scenario)
         sp = (setpoint_table(scenario.human.setpoint, float(scenario.sample_rate),

@@ -110,7 +110,7 @@ def _site_process(scenario, master: bool, settings: Settings, conn, stop) -> Non
 
 
 def _arrival_table(scenario, master: bool) -> np.ndarray | None:
-    from telepass.channel import DIRECTIONS, arrivals
+    from telepass.sim.channel import DIRECTIONS, arrivals
 
     if scenario.channel.ideal:
         return None
@@ -358,7 +358,7 @@ def _direction(sender: dict, receiver: dict) -> dict:
 def report(scenario, settings: Settings, run: dict) -> tuple[dict, dict[str, np.ndarray]]:
     """timing.json's content and the time series of both sites (with the replay)."""
     from telepass.realtime.rehearse import replay
-    from telepass.simulate import channel_tables
+    from telepass.sim.simulate import channel_tables
 
     m, s = run["master"], run["slave"]
     period = 1.0 / float(scenario.sample_rate)

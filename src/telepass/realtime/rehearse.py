@@ -2,7 +2,7 @@
 
 `rehearse(scenario, tdpc)` runs the real-time step API exactly as a hardware loop would, but
 in one process and without a clock: the channel delivers each datagram (bytes) at the sample
-the scenario's `[channel]` table says (`telepass.channel.arrivals`; on the ideal channel, in
+the scenario's `[channel]` table says (`telepass.sim.channel.arrivals`; on the ideal channel, in
 the same sample). It returns the same signals as `telepass.simulate`, and they are equal bit
 for bit (tests/unit/test_realtime.py).
 
@@ -20,7 +20,7 @@ import numpy as np
 from telepass.realtime.codec import DEFAULT_WINDOW
 from telepass.realtime.devices import SimulatedDevice
 from telepass.realtime.site import Limits, Site
-from telepass.signals import SIGNALS
+from telepass.sim.signals import SIGNALS
 
 ROW = {name: i for i, name in enumerate(SIGNALS)}
 
@@ -49,7 +49,7 @@ def rehearse(scenario, tdpc: str | None = None, limits: Limits | None = None,
 
     info: the receivers' counters per site and the number of valid samples.
     """
-    from telepass.channel import tables
+    from telepass.sim.channel import tables
 
     limits = limits or Limits()
     master = Site.from_scenario(scenario, True, tdpc, limits, window)
@@ -99,10 +99,10 @@ def rehearse(scenario, tdpc: str | None = None, limits: Limits | None = None,
 def replay(scenario, tdpc: str | None, received_f: np.ndarray, received_b: np.ndarray
            ) -> dict[str, np.ndarray]:
     """The offline kernel over a recorded arrival pattern of len(received_f) samples."""
-    from telepass.loading import load_scenario
-    from telepass.loop import run_sites
-    from telepass.simulate import site_inputs
-    from telepass.tdpc import resolve
+    from telepass.config.loading import load_scenario
+    from telepass.config.presets import resolve
+    from telepass.sim.loop import run_sites
+    from telepass.sim.simulate import site_inputs
 
     n = len(received_f)
     rate = float(scenario.sample_rate)

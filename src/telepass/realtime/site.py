@@ -7,7 +7,7 @@
     cmd = site.command()              # phase 2: the force to hold over the next period
     device.write(cmd.force)
 
-`sense` and `command` call `telepass.sites.sense` / `command`, the compiled functions the
+`sense` and `command` call `telepass.sim.sites.sense` / `command`, the compiled functions the
 offline kernel composes (through `telepass.realtime.step`): there is no second implementation
 of the controller or of the TDPC. On the ideal channel both sites sense, exchange, then command
 (each sees the other's packet of the same sample); over a delayed channel `step` does the three
@@ -30,7 +30,14 @@ import numpy as np
 from telepass.realtime.codec import DEFAULT_WINDOW, Receiver, Sender
 from telepass.realtime.devices import Measurement
 from telepass.realtime.step import command_into, sense_into, state_of, state_row
-from telepass.sites import SiteParams, at_rest, initial_state, quantise, site_parameters, site_row
+from telepass.sim.sites import (
+    SiteParams,
+    at_rest,
+    initial_state,
+    quantise,
+    site_parameters,
+    site_row,
+)
 
 
 @dataclass(frozen=True)
@@ -96,7 +103,7 @@ class Site:
     @classmethod
     def from_scenario(cls, scenario, master: bool, tdpc: str | None = None,
                       limits: Limits = Limits(), window: int = DEFAULT_WINDOW) -> Site:
-        from telepass.tdpc import resolve
+        from telepass.config.presets import resolve
 
         options = resolve(scenario.tdpc, tdpc)
         params = site_parameters(scenario, options)[0 if master else 1]
@@ -107,12 +114,12 @@ class Site:
 
     @property
     def state(self):
-        """The `telepass.sites.SiteState` after the last command."""
+        """The `telepass.sim.sites.SiteState` after the last command."""
         return state_of(self._state)
 
     @property
     def packet(self) -> tuple:
-        """This sample's own packet (the `telepass.sites.Packet` fields)."""
+        """This sample's own packet (the `telepass.sim.sites.Packet` fields)."""
         return tuple(self._own.tolist())
 
     def sense(self, m: Measurement, send: bool = True) -> bytes | None:

@@ -1,7 +1,7 @@
 """The compiled per-sample step of one site, over flat arrays a Python loop can own.
 
-The offline kernel (`telepass.loop.run_sites`) calls `telepass.sites.sense` and
-`telepass.sites.command` on small records inside compiled code. A real-time loop calls the
+The offline kernel (`telepass.sim.loop.run_sites`) calls `telepass.sim.sites.sense` and
+`telepass.sim.sites.command` on small records inside compiled code. A real-time loop calls the
 very same two functions once per sample through the thin compiled wrappers here, which only
 move numbers between flat float64 arrays and those records (numba unboxes an array in well
 under a microsecond, a 22-field record in far more):
@@ -11,7 +11,7 @@ under a microsecond, a 22-field record in far more):
 - `command_into(params, state, own, other, out)`: phase 2, updates `state` in place and writes
   (F, F_pas, F_held) into `out`.
 
-`params` is `telepass.sites.site_row(SiteParams)`, `state` is `state_row(SiteState)` (fields in
+`params` is `telepass.sim.sites.site_row(SiteParams)`, `state` is `state_row(SiteState)` (fields in
 order, booleans as 0/1, the state-space controller's state `xc` in place), `measurement` is
 (q, v, F, noise).
 """
@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from telepass.sites import Packet, SiteState, command, sense, site_from_row, site_row
+from telepass.sim.sites import Packet, SiteState, command, sense, site_from_row, site_row
 
 N_XC = len(SiteState._field_defaults["xc"])  # the controller state: MAX_ORDER floats
 STATE_FIELDS = len(SiteState._fields) - 1 + N_XC
@@ -53,7 +53,7 @@ def _packet(r):
 
 @njit(cache=True)
 def sense_into(params, state, measurement, packet):
-    """Phase 1 (`telepass.sites.sense`): this sample's packet into `packet`."""
+    """Phase 1 (`telepass.sim.sites.sense`): this sample's packet into `packet`."""
     p = site_from_row(params)
     pk = sense(p, _state(state), measurement[0], measurement[1], measurement[2],
                measurement[3])
@@ -63,7 +63,7 @@ def sense_into(params, state, measurement, packet):
 
 @njit(cache=True)
 def command_into(params, state, own, other, out):
-    """Phase 2 (`telepass.sites.command`): `state` in place, (F, F_pas, F_held) into `out`."""
+    """Phase 2 (`telepass.sim.sites.command`): `state` in place, (F, F_pas, F_held) into `out`."""
     p = site_from_row(params)
     s, F, F_pas = command(p, _state(state), _packet(own), _packet(other))
     state[0], state[1], state[2], state[3] = s.q_prev, s.v_prev, s.F_held, s.H

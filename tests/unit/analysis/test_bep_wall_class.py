@@ -7,7 +7,8 @@ import pytest
 
 import telepass
 from telepass.analysis.criteria import _real_roots, _segment_minimum, bep, wall_class_minimum
-from telepass.analysis.design import chain_with_mu_lambda, design_report
+from telepass.analysis.design import design_report
+from telepass.analysis.search import chain_with_mu_lambda
 from telepass.analysis.twoport import Chain, environment_impedance, hybrid, input_impedance
 
 PAPER = telepass.load_scenario("paper")

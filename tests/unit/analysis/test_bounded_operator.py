@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import telepass
-from telepass.analysis.design import chain_with_mu_lambda, design_report
+from telepass.analysis.design import design_report
 from telepass.analysis.operator import (
     bounded_operator,
     human_impedance,
@@ -15,6 +15,7 @@ from telepass.analysis.operator import (
     operator_sentence,
     output_admittance,
 )
+from telepass.analysis.search import chain_with_mu_lambda
 from telepass.analysis.twoport import Chain, hybrid
 
 PAPER = telepass.load_scenario("paper")

@@ -39,7 +39,7 @@ def test_continuous_position_force_with_delays_by_hand():
 
 
 def test_sampled_delay_is_whole_samples_on_the_crossing_terms():
-    # 12.5 ms at 1 kHz rounds (halves up, telepass.channel.to_samples) to D_f = 13 samples;
+    # 12.5 ms at 1 kHz rounds (halves up, telepass.sim.channel.to_samples) to D_f = 13 samples;
     # 7.4 ms to D_b = 7. The sampled model is the undelayed one times z^-D on h12 (z^-D_b)
     # and h21 (z^-D_f), z = e^{jwT}.
     chain = Chain.from_scenario(delayed(0.0125, 0.0074), "sampled")

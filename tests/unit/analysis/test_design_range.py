@@ -11,11 +11,9 @@ from typer.testing import CliRunner
 import telepass
 from telepass.analysis.bounds import bep_bound
 from telepass.analysis.criteria import bep
-from telepass.analysis.design import (
-    bep_limit,
-    chain_with_mu_lambda,
-)
-from telepass.cli import app
+from telepass.analysis.design import bep_limit
+from telepass.analysis.search import chain_with_mu_lambda
+from telepass.cli.main import app
 
 PHANTOM = ["master.mass=0.1", "master.damping=0.5", "slave.mass=2.0", "slave.damping=20.0",
            "controller.force_scale=0.06"]

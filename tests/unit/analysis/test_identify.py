@@ -14,7 +14,7 @@ from telepass.analysis.identify import (
     phasor,
     settle_time,
 )
-from telepass.cli import app
+from telepass.cli.main import app
 
 PAPER = telepass.load_scenario("paper")
 

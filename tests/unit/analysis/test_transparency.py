@@ -7,7 +7,7 @@ import telepass
 from telepass.analysis.design import design_report
 from telepass.analysis.transparency import band, impedance_ratio, transparency_report
 from telepass.analysis.twoport import Chain
-from telepass.design_plots import plot_transparency
+from telepass.plotting.design import plot_transparency
 
 PAPER = telepass.load_scenario("paper")
 

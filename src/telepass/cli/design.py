@@ -1,0 +1,139 @@
+"""`telepass design`: the frequency-domain design report of a scenario."""
+
+from __future__ import annotations
+
+import sys
+from functools import partial
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from telepass.cli.common import (
+    FormatOption,
+    ModelOption,
+    SetOption,
+    closed_on_error,
+    command_line,
+    fail,
+    figure_formats,
+    new_console,
+    write_failed,
+)
+from telepass.errors import ScenarioError
+
+
+def design(
+    ctx: typer.Context,
+    scenario: Annotated[str, typer.Argument(help="Built-in scenario name or TOML file.")] = "paper",
+    ke_max: Annotated[float | None, typer.Option(
+        "--ke-max", help="Largest environment stiffness [N/m]. Default: the stiffest segment.")
+    ] = None,
+    set_: SetOption = None,
+    out: Annotated[Path | None, typer.Option(help="Write figures (PNG) into this directory.")
+                   ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
+    fmt: FormatOption = None,
+    model: ModelOption = "continuous",
+) -> None:
+    """Frequency-domain design: two-port passivity, absolute stability, bounded environment."""
+    from telepass.analysis.design import design_report
+    from telepass.config.loading import load_scenario
+    from telepass.io.jsontext import to_json
+    from telepass.io.outputs import OutputDir
+    from telepass.io.provenance import describe
+
+    try:
+        formats = figure_formats(fmt)
+        sc = load_scenario(scenario, set_ or [])
+        names = [f"design-{kind}.{ext}" for kind in ("bound", "re-zin", "eta", "transparency")
+                 for ext in formats]
+        target = OutputDir(out, "design").claim(names) if out is not None else None
+        drawing = None
+        if target is not None:
+            from telepass.plotting.style import Drawing
+
+            drawing = Drawing(["telepass.plotting.design"])  # while the report is computed
+        with closed_on_error(drawing):
+            report = design_report(sc, ke_max, model)
+    except ScenarioError as exc:
+        raise fail(str(exc), 2) from None
+    if target is not None:
+        from telepass.plotting.design import (
+            plot_bound_map,
+            plot_eta,
+            plot_re_zin,
+            plot_transparency,
+        )
+
+        ke = report["bounded_environment"]["ke_max"]
+        figures = {}
+        for ext in formats:  # the slowest first
+            figures[f"design-transparency.{ext}"] = partial(plot_transparency, sc, ke,
+                                                             model=model)
+            figures[f"design-bound.{ext}"] = partial(plot_bound_map, sc, report)
+            figures[f"design-re-zin.{ext}"] = partial(plot_re_zin, sc, ke, model=model)
+            figures[f"design-eta.{ext}"] = partial(plot_eta, sc, model=model)
+        try:
+            with drawing:
+                drawn = drawing.render(figures)
+            for name, data in drawn.items():
+                target.write(name, partial(Path.write_bytes, data=data))
+            target.finish()
+        except (OSError, ScenarioError) as exc:
+            raise write_failed(out, exc) from None
+    if as_json:
+        sys.stdout.write(to_json(describe(report, sc, set_, command_line(ctx))))
+        return
+    _print_design(sc.name, report, out)
+
+
+def _channel_line(channel: dict | None) -> list[str]:
+    """The delays the model used, when there are any (`design --json`'s `channel`)."""
+    if not channel or not any(channel[d]["modelled_delay"] for d in ("forward", "backward")):
+        return []
+    ms = {d: channel[d]["modelled_delay"] * 1e3 for d in ("forward", "backward")}
+    return [f"  channel delays modelled: {ms['forward']:g} ms forward, {ms['backward']:g} ms "
+            "backward (the constant part; jitter and loss are not in the model)"]
+
+
+def _print_design(name: str, r: dict, out: Path | None) -> None:
+    be, ab = r["bounded_environment"], r["absolute_stability"]
+    guaranteed = be["guaranteed_ke_max"]
+    as_max = "none" if ab["mu_lambda_max"] is None else f"{ab['mu_lambda_max']:.4f}"
+    bep_max = "unbounded" if be["mu_lambda_max"] is None else f"{be['mu_lambda_max']:.4f}"
+    lines = [
+        f"telepass design: {name}   (mu*lam = {r['mu_lambda']:.4g}, {r['model']} model)",
+        *_channel_line(r.get("channel")),
+        f"  two-port passive (Raisbeck):        {'yes' if r['two_port_passive'] else 'no'}",
+        f"  absolutely stable (Llewellyn):      {'yes' if ab['stable'] else 'no'}"
+        f"   largest mu*lam {as_max}",
+        f"  BEP, springs up to {be['ke_max']:g} N/m:  "
+        f"{'passive' if be['passive'] else 'not passive'}   largest mu*lam {bep_max}",
+        "  this mu*lam is guaranteed for walls up to "
+        + ("every stiffness" if guaranteed is None else f"{guaranteed:.4g} N/m"),
+    ]
+    if "bounded_operator" in r:
+        bo, bi = r["bounded_operator"], r["bounded_impedance_stability"]
+        need = bo["min_operator_damping"]
+        bo_max = bo.get("mu_lambda_max")
+        lines.append(f"  Bounded Operator, human b_h = {bo['human_damping']:g} Ns/m: "
+                     f"{'passive' if bo['passive'] else 'not passive'}   needs b_h >= "
+                     + ("(none passes)" if need is None else f"{need:.4g} Ns/m")
+                     + ("" if bo_max is None else f"   largest mu*lam {bo_max:.4f}"))
+        bi_max = "none" if bi["mu_lambda_max"] is None else f"{bi['mu_lambda_max']:.4f}"
+        lines.append(f"  bounded-impedance AS (b_h >= {bi['human_damping']:g}): "
+                     f"{'yes' if bi['stable'] else 'no'}   largest mu*lam {bi_max}")
+    if "transparency" in r:
+        t = r["transparency"]
+        lines.append(f"  transparency on {t['stiffness']:g} N/m: Z-width {t['z_width']:.3f} "
+                     f"decades, |Z_t/Z_e| {t['ratio_low']:.3g} at 0.1 Hz (ideal "
+                     f"{t['ideal_ratio']:.3g})")
+    for port in r.get("sampled_passivity", []):
+        lines.append(f"  sampled {port['port']} loop (Colgate): needs "
+                     f"{port['required_damping']:.4g} Ns/m, has {port['physical_damping']:.4g}: "
+                     + ("passive" if port["passive"] else
+                        f"not passive near {port['worst_frequency']:.4g} Hz"))
+    if out is not None:
+        lines.append(f"figures written to {out}/")
+    new_console().print("\n".join(lines), highlight=False, markup=False)

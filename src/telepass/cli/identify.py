@@ -1,0 +1,68 @@
+"""`telepass identify`: the hybrid matrix measured on the simulated chain against both models."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+SetOption = Annotated[list[str] | None, typer.Option(
+    "--set", help="Override a scenario field, e.g. controller.kp=3000 (repeatable).")]
+
+
+def identify_command(
+    ctx: typer.Context,
+    scenario: Annotated[str, typer.Argument(help="Built-in scenario name or TOML file.")] = "paper",
+    tdpc: Annotated[str, typer.Option(help="TDPC preset during the experiments.")] = "none",
+    wall: Annotated[float, typer.Option(help="Stiffness of the wall of the contact experiment "
+                                             "[N/m].")] = 2000.0,
+    set_: SetOption = None,
+    out: Annotated[Path | None, typer.Option(help="Write identify.json and the Bode figure.")
+                   ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
+    fmt: Annotated[list[str] | None, typer.Option(
+        "--format", help="Figure format: png (default), svg or pdf (repeatable).")] = None,
+) -> None:
+    """Measure h from the simulated chain (first harmonics, two experiments); compare models."""
+    from telepass.analysis.identify import COMPARE_HZ, identify
+    from telepass.cli.common import command_line, fail, figure_formats, new_console, write_failed
+    from telepass.config.loading import load_scenario
+    from telepass.config.presets import PRESETS
+    from telepass.errors import ScenarioError
+    from telepass.io.jsontext import to_json
+    from telepass.io.outputs import OutputDir
+    from telepass.io.provenance import describe
+
+    try:
+        formats = figure_formats(fmt)
+        if tdpc not in PRESETS:
+            raise ScenarioError("--tdpc", None, f"unknown preset {tdpc!r}")
+        if not (wall > 0 and wall < 1e7):
+            raise ScenarioError("--wall", None, f"must be a stiffness in (0, 1e7) N/m (got {wall})")
+        sc = load_scenario(scenario, set_ or [])
+        names = ["identify.json", *(f"identify-bode.{ext}" for ext in formats)]
+        target = OutputDir(out, "identify").claim(names) if out is not None else None
+        report = identify(sc, wall=wall, tdpc=tdpc)
+    except ScenarioError as exc:
+        raise fail(str(exc), 2) from None
+    text = to_json(describe(report, sc, set_, command_line(ctx)))
+    if target is not None:
+        from telepass.plotting.design import plot_identify
+
+        try:
+            target.write_text("identify.json", text)
+            for ext in formats:
+                target.write(f"identify-bode.{ext}", lambda p: plot_identify(sc, report, p))
+            target.finish()
+        except OSError as exc:
+            raise write_failed(out, exc) from None
+    if as_json:
+        sys.stdout.write(text)
+        return
+    lines = [f"telepass identify: {sc.name}   (TDPC {tdpc}, wall {wall:g} N/m)"]
+    for model, r in report["models"].items():
+        lines.append(f"  {model:<10} max relative error up to {COMPARE_HZ:g} Hz: "
+                     f"{100 * r['max_relative_error']:.2f} %")
+    new_console().print("\n".join(lines), highlight=False, markup=False)

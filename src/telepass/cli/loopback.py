@@ -1,0 +1,149 @@
+"""`telepass loopback`: the master and the slave as two processes over UDP on 127.0.0.1."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+SetOption = Annotated[list[str] | None, typer.Option(
+    "--set", help="Override a scenario field, e.g. channel.delay=0.02 (repeatable).")]
+
+
+def _with_duration(scenario, duration: float | None):
+    """The scenario over `duration` s; stiffness segments that start later are left out."""
+    from telepass.config.loading import load_scenario
+
+    if duration is None:
+        return scenario, []
+    kept = [seg.model_dump() for seg in scenario.environment.segments if seg.start < duration]
+    dropped = len(scenario.environment.segments) - len(kept)
+    changes = {"duration": duration}
+    if dropped:
+        changes["environment.segments"] = kept or [scenario.environment.segments[0].model_dump()]
+    notes = [f"{dropped} stiffness segment(s) start after --duration {duration:g} s: left out"
+             ] if dropped else []
+    return load_scenario(scenario, changes, "--duration"), notes
+
+
+def loopback_command(
+    ctx: typer.Context,
+    scenario: Annotated[str, typer.Argument(help="Built-in scenario name or TOML file.")] = "paper",
+    duration: Annotated[float | None, typer.Option(
+        help="Run length [s]. Default: the scenario's.")] = None,
+    tdpc: Annotated[str | None, typer.Option(
+        help="TDPC preset. Default: the scenario's own.")] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="Output directory. Default: telepass-out/loopback-<scenario name>.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print timing.json.")] = False,
+    realtime: Annotated[bool, typer.Option(
+        "--realtime/--no-realtime",
+        help="Ask for real-time scheduling (SCHED_FIFO, locked memory) when permitted.")] = True,
+    watchdog: Annotated[float | None, typer.Option(
+        help="Seconds without a new packet before a site commands zero force. Default: the "
+             "channel's delay + 4 jitter + 0.5 s.")] = None,
+    peer_timeout: Annotated[float, typer.Option(
+        help="Seconds of silence from the other process before the run stops (a crashed "
+             "peer).")] = 1.0,
+    set_: SetOption = None,
+    fmt: Annotated[list[str] | None, typer.Option(
+        "--format", help="Figure format: png (default), svg or pdf (repeatable).")] = None,
+) -> None:
+    """Rehearse the hardware loop: master and slave sites as two processes in wall-clock time,
+    UDP on 127.0.0.1, the scenario's channel impairments injected at the sender; timing.json,
+    timeseries.csv, figures, and the run replayed offline."""
+    from telepass.cli.common import command_line, fail, figure_formats, new_console, write_failed
+    from telepass.config.loading import load_scenario
+    from telepass.config.presets import resolve
+    from telepass.errors import ScenarioError
+    from telepass.io.jsontext import to_json
+    from telepass.io.outdirs import default_out
+    from telepass.io.outputs import OutputDir
+    from telepass.io.provenance import describe
+    from telepass.realtime.loopback import LoopbackError, Settings, report, run_loopback
+
+    console = new_console()
+    try:
+        formats = figure_formats(fmt)
+        if duration is not None and not (duration > 0 and duration <= 600):
+            raise ScenarioError("--duration", None, f"must be in (0, 600] s (got {duration})")
+        if watchdog is not None and not watchdog > 0:
+            raise ScenarioError("--watchdog", None, f"must be positive (got {watchdog})")
+        if not peer_timeout > 0:
+            raise ScenarioError("--peer-timeout", None, f"must be positive (got {peer_timeout})")
+        sc = load_scenario(scenario, set_ or [])
+        sc, notes = _with_duration(sc, duration)
+        resolve(sc.tdpc, tdpc)  # refuses an unknown preset
+        from telepass.sim.simulate import run_substeps, site_inputs
+
+        site_inputs(sc, resolve(sc.tdpc, tdpc))  # refuses a scenario the sites cannot run
+        run_substeps(sc)
+        directory = out or default_out(f"loopback-{sc.name}")
+        names = ["timing.json", "timeseries.csv",
+                 *(f"figure-{kind}.{ext}" for kind in ("lateness", "run") for ext in formats)]
+        target = OutputDir(directory, "loopback").claim(names)
+    except ScenarioError as exc:
+        raise fail(str(exc), 2) from None
+    stderr = new_console()
+    stderr.file = sys.stderr
+    for note in notes:
+        stderr.print(f"telepass loopback: {note}", markup=False, highlight=False)
+    settings = Settings(tdpc=tdpc, realtime=realtime, watchdog=watchdog,
+                        peer_timeout=peer_timeout)
+
+    def running() -> None:
+        stderr.print(f"telepass loopback: running {sc.duration:g} s (Ctrl-C stops both sites)",
+                     markup=False, highlight=False)
+
+    try:
+        run = run_loopback(sc, settings, on_ready=running)
+    except LoopbackError as exc:
+        raise fail(str(exc), 1) from None
+    except KeyboardInterrupt:
+        raise fail("interrupted before the run started; both processes stopped", 130) from None
+    timing, series = report(sc, settings, run)
+    for role in ("master", "slave"):
+        if not timing[role]["realtime_scheduling"]:
+            stderr.print(f"telepass loopback: the {role} ran without real-time scheduling: "
+                         f"{timing[role]['scheduling']}", markup=False, highlight=False)
+    text = to_json(describe(timing, sc, set_, command_line(ctx)))
+    try:
+        target.write("timeseries.csv", lambda p: _write_csv(p, series))
+        target.write_text("timing.json", text)
+        from telepass.plotting.realtime import plot_lateness, plot_loopback_run
+
+        for ext in formats:
+            target.write(f"figure-lateness.{ext}", lambda p: plot_lateness(timing, series, p))
+            target.write(f"figure-run.{ext}", lambda p: plot_loopback_run(timing, series, p))
+        target.finish()
+    except (OSError, ScenarioError) as exc:
+        raise write_failed(directory, exc) from None
+    if as_json:
+        sys.stdout.write(text)
+    else:
+        m, s, p = timing["master"], timing["slave"], timing["packets"]
+        console.print(
+            f"telepass loopback: {sc.name}, {timing['tdpc']}, {timing['samples']} samples"
+            f"{' (interrupted)' if timing['interrupted'] else ''}\n"
+            f"  lateness p50/p99/max [us]: master {m['p50_lateness_s'] * 1e6:.1f} / "
+            f"{m['p99_lateness_s'] * 1e6:.1f} / {m['max_lateness_s'] * 1e6:.1f}, slave "
+            f"{s['p50_lateness_s'] * 1e6:.1f} / {s['p99_lateness_s'] * 1e6:.1f} / "
+            f"{s['max_lateness_s'] * 1e6:.1f}; real-time scheduling: "
+            f"{'on' if timing['realtime_scheduling'] else 'off'}\n"
+            f"  packets: sent {p['sent']}, lost {p['lost']}, dropped by the channel "
+            f"{p['dropped_by_channel']}, reordered {p['reordered']}\n"
+            f"  replay through the offline kernel: largest force difference "
+            f"{timing['replay']['max_abs_difference']:.3g} N\n"
+            f"written to {directory}/", markup=False, highlight=False)
+    if timing["interrupted"]:
+        raise typer.Exit(130)
+
+
+def _write_csv(path: Path, series: dict) -> None:
+    import numpy as np
+
+    names = list(series)
+    table = np.column_stack([np.asarray(series[n], dtype=float) for n in names])
+    np.savetxt(path, table, delimiter=",", header=",".join(names), comments="", fmt="%.17g")

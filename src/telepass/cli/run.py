@@ -1,0 +1,143 @@
+"""`telepass run`: simulate a scenario under one or more TDPC presets."""
+
+from __future__ import annotations
+
+import sys
+from functools import partial
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich import box
+from rich.measure import Measurement
+from rich.table import Table
+from rich.text import Text
+
+from telepass.cli.common import (
+    FormatOption,
+    SetOption,
+    closed_on_error,
+    command_line,
+    fail,
+    figure_formats,
+    new_console,
+    write_failed,
+)
+from telepass.errors import ScenarioError
+from telepass.io.outdirs import default_out
+
+MAIN_JOB_PRESETS = ["none", "standard", "extended-full", "extended"]
+
+
+def run(
+    ctx: typer.Context,
+    scenario: Annotated[str | None, typer.Argument(
+        help="Built-in scenario name or TOML file. Default: the paper scenario with the "
+             "presets none, standard, extended-full and extended.")] = None,
+    tdpc: Annotated[list[str] | None, typer.Option(
+        "--tdpc", help="TDPC preset (repeatable). Default: the scenario's own preset.")] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="Output directory. Default: telepass-out/<scenario name>.")] = None,
+    set_: SetOption = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print metrics.json.")] = False,
+    fmt: FormatOption = None,
+) -> None:
+    """Simulate a scenario: metrics.json, timeseries-<label>.csv, figure-<label>.png and,
+    with several presets, figure-compare.png (the presets overlaid)."""
+    from telepass.config.loading import load_scenario
+    from telepass.config.presets import resolve
+    from telepass.io.jsontext import to_json
+    from telepass.io.outputs import OutputDir
+    from telepass.io.provenance import describe, runs
+    from telepass.plotting.runs import plot_compare
+    from telepass.plotting.style import Drawing
+    from telepass.sim.simulate import simulate
+
+    try:
+        formats = figure_formats(fmt)
+        sc = load_scenario(scenario or "paper", set_ or [])
+        presets = tdpc or (MAIN_JOB_PRESETS if scenario is None else [sc.tdpc.preset])
+        labels = [resolve(sc.tdpc, p).label for p in presets]  # what each run is called
+        directory = out or default_out(sc.name)
+        target = OutputDir(directory, "run").claim(
+            ["metrics.json", *(f"timeseries-{label}.csv" for label in labels),
+             *(f"figure-{label}.{ext}" for label in labels for ext in formats),
+             *(f"figure-compare.{ext}" for ext in formats if len(labels) > 1)])
+        # loads matplotlib while the runs are computed
+        drawing = Drawing(["telepass.plotting.runs"])
+        with closed_on_error(drawing):
+            results = {label: simulate(sc, p) for label, p in zip(labels, presets, strict=True)}
+    except ScenarioError as exc:
+        raise fail(str(exc), 2) from None
+    metrics = describe({"runs": runs(results.values())}, sc, set_, command_line(ctx))
+    text = to_json(metrics)
+    figures = {f"figure-compare.{ext}": partial(plot_compare, results)  # the slowest first
+               for ext in formats if len(results) > 1}
+    figures.update({f"figure-{label}.{ext}": result.plot
+                    for label, result in results.items() for ext in formats})
+
+    def write_series() -> None:  # while the figures are drawn
+        for label, result in results.items():
+            target.write(f"timeseries-{label}.csv", result.to_csv)
+
+    try:
+        with drawing:
+            drawn = drawing.render(figures, meanwhile=write_series)
+        for name, data in drawn.items():
+            target.write(name, partial(Path.write_bytes, data=data))
+        target.write_text("metrics.json", text)
+        target.finish()
+    except (OSError, ScenarioError) as exc:
+        raise write_failed(directory, exc) from None
+    if as_json:
+        sys.stdout.write(text)
+        return
+    _print_runs(sc.name, metrics["runs"], directory)
+
+
+def _number(value: float | None, fmt: str) -> str:
+    return "-" if value is None else format(value, fmt)
+
+
+def _delayed(m: dict) -> bool:
+    """A run whose channel is not the ideal one, or whose TDPC balances each port."""
+    return m.get("tdpc_options", {}).get("balance") == "per-port" or any(
+        d["mean_delay"] or d["lost"] for d in m["channel"].values())
+
+
+def _print_runs(name: str, runs: dict[str, dict], directory: Path) -> None:
+    table = Table(title=Text(f"telepass run: {name}"), box=box.SIMPLE,
+                  caption="per segment (a / b): contact verdict (rebounds), and in free space "
+                          "the RMS error of the force felt against lam*F_e and the damper's "
+                          "share of that force")
+    ports = any(_delayed(m) for m in runs.values())  # the per-port observers matter
+    columns = ["run", "contact", "force error [N]", "damper share", "damper [J]",
+               "H min..max [J]", *(["port margin min [J]", "unpaid [J]"] if ports else []),
+               "diverged"]
+    if ports:
+        table.caption += ("; each port's observer: its smallest margin, and the output energy "
+                          "its margin did not cover")
+    for column in columns:
+        table.add_column(column, no_wrap=True, justify="left" if column == "run" else "right")
+    for preset, m in runs.items():
+        segs = m["segments"]
+        observers = [_number(m["passivity_margin_min"], ".3g"),
+                     _number(m["unpaid_energy"]["master"] + m["unpaid_energy"]["slave"], ".2g")
+                     ] if ports else []
+        table.add_row(
+            Text(preset),
+            " / ".join(s["verdict"] + (f" ({s['rebounds']})" if s["rebounds"] else "")
+                       for s in segs),
+            " / ".join(_number(s["free"]["force_tracking_rms"], ".3f") for s in segs),
+            " / ".join(_number(s["free"]["damper_share"], ".1%") for s in segs),
+            _number(m["damper_energy"], ".4f"),
+            f"{_number(m['energy_balance_min'], '.3f')}..{_number(m['energy_balance_max'], '.3f')}",
+            *observers,
+            f"yes, at {m['diverged_at']:.3f} s" if m["diverged"] else "no",
+        )
+    console = new_console()
+    needed = Measurement.get(console, console.options.update_width(10_000), table).maximum
+    if needed > console.width:  # long labels: widen rather than cut them
+        console = new_console(needed)
+    console.print(table)
+    console.print(f"written to {directory}/", highlight=False, markup=False)

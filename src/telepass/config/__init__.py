@@ -1,0 +1,1 @@
+"""Scenarios: the schema, loading and `--set` overrides, TOML text, built-in scenarios."""

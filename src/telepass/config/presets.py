@@ -1,0 +1,160 @@
+"""TDPC presets and options (no compiled code): what each preset switches on, resolved per run.
+
+Presets are names for combinations of the fine-grained options; there is one code path
+(`telepass.sim.tdpc`, eq. 7-16).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from telepass.config.schema import Scenario, Tdpc
+from telepass.errors import ScenarioError
+
+NEVER, ALWAYS, WHEN_NEGATIVE = 0, 1, 2
+_DISSIPATION_CODES = {"never": NEVER, "always": ALWAYS, "when-negative": WHEN_NEGATIVE}
+
+# Each preset fixes the fine-grained options (their names: `telepass.config.schema.Preset`).
+# `balance`: "single", the paper's one balance of both actuators (eq. 8-15, `balance_update`);
+# "per-port", the two-port approach for a delayed channel (an observer and a passivity
+# controller at each site, `telepass.sim.ports`).
+PRESETS: dict[str, dict[str, object]] = {
+    "none": {"enabled": False, "balance": "single", "device_dynamics": False,
+             "master_dissipation": "never", "slave_dissipation": "never",
+             "energy_scaling": False},
+    "standard": {"enabled": True, "balance": "single", "device_dynamics": False,
+                 "master_dissipation": "never", "slave_dissipation": "never",
+                 "energy_scaling": False},
+    "extended-full": {"enabled": True, "balance": "single", "device_dynamics": True,
+                      "master_dissipation": "always", "slave_dissipation": "always",
+                      "energy_scaling": True},
+    "extended": {"enabled": True, "balance": "single", "device_dynamics": True,
+                 "master_dissipation": "when-negative", "slave_dissipation": "always",
+                 "energy_scaling": True},
+    "extended-conservative": {"enabled": True, "balance": "single", "device_dynamics": True,
+                              "master_dissipation": "when-negative",
+                              "slave_dissipation": "when-negative", "energy_scaling": True},
+    "delayed": {"enabled": True, "balance": "per-port", "device_dynamics": False,
+                "master_dissipation": "never", "slave_dissipation": "never",
+                "energy_scaling": False},
+    "delayed-extended": {"enabled": True, "balance": "per-port", "device_dynamics": False,
+                         "master_dissipation": "when-negative", "slave_dissipation": "always",
+                         "energy_scaling": True},
+}
+# The [tdpc] keys that refine a preset, in the order a label names them.
+REFINEMENTS = ("device_dynamics", "master_dissipation", "slave_dissipation", "energy_scaling")
+
+
+@dataclass(frozen=True)
+class TdpcOptions:
+    """The resolved options of one run."""
+
+    preset: str
+    enabled: bool
+    balance: str
+    device_dynamics: bool
+    master_dissipation: str
+    slave_dissipation: str
+    energy_scaling: bool
+    alpha: float
+    max_damping: float | str | None
+    damper_location: str
+    drift_gain: float = 0.0
+
+    @property
+    def per_port(self) -> bool:
+        return self.enabled and self.balance == "per-port"
+
+    def as_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+    @property
+    def label(self) -> str:
+        """What ran, as a name: the preset's, or `<preset>+<key>=<value>` per refined key.
+
+        A key counts when it differs from the preset's own value (REFINEMENTS order), e.g.
+        `standard+device_dynamics=true`, then a per-port preset's drift gain if not 0; `none`
+        has no balance to refine and stays `none`.
+        """
+        own = PRESETS[self.preset]
+        if not own["enabled"]:
+            return self.preset
+        changed = [f"{key}={_text(getattr(self, key))}" for key in REFINEMENTS
+                   if getattr(self, key) != own[key]]
+        if self.per_port and self.drift_gain:
+            changed.append(f"drift_gain={self.drift_gain:g}")
+        return "+".join([self.preset, *changed])
+
+
+def _text(value: object) -> str:
+    return ("true" if value else "false") if isinstance(value, bool) else str(value)
+
+
+def resolve(section: Tdpc, preset: str | None = None) -> TdpcOptions:
+    """Options from a scenario's [tdpc] section; `preset` replaces the section's preset.
+
+    Explicit fine-grained keys in the section refine the preset (except under `none`).
+    """
+    name = preset or section.preset
+    if name not in PRESETS:
+        raise ScenarioError("--tdpc", None, f"unknown preset {name!r} (presets: "
+                            f"{', '.join(PRESETS)})")
+    options = dict(PRESETS[name])
+    if options["enabled"]:
+        for key in REFINEMENTS:
+            value = getattr(section, key)
+            if value is not None:
+                options[key] = value
+    if options["balance"] == "per-port" and options["device_dynamics"]:
+        raise ScenarioError("[tdpc]", "device_dynamics",
+                            f"preset {name!r} balances each port on its own; crediting a "
+                            "device's kinetic co-energy across a delay has no passive form "
+                            "(README, Delayed channel)")
+    return TdpcOptions(preset=name, alpha=section.alpha, max_damping=section.max_damping,
+                       damper_location=section.damper_location, drift_gain=section.drift_gain,
+                       **options)  # type: ignore[arg-type]
+
+
+def sampled_damping_limit(M: float, sample_rate: float) -> float:
+    """Largest damping a held, backward-difference damper can put on a mass M: 2 M / T.
+
+    With d held over a period T from v^(k) = (q(k) - q(k-1)) / T, a free mass obeys
+    v(k+1) = v(k) - a v^(k) and v^(k+1) = v(k) - (a/2) v^(k), a = d T / M, whose
+    characteristic polynomial z^2 - (1 - a/2) z + a/2 has both roots inside the unit circle
+    iff a < 2 (Jury: |a/2| < 1 and |1 - a/2| < 1 + a/2). Friction only adds damping.
+    """
+    return 2.0 * M * sample_rate
+
+
+def default_max_damping(M: float, sample_rate: float) -> float:
+    """The default `max_damping` of a port: half the sampled-data limit, M / T.
+
+    At a = 1 the roots are 0.25 +- 0.66j (|z| = 0.71): well damped, with margin for friction,
+    the controller's own gains and a slightly wrong mass.
+    """
+    return 0.5 * sampled_damping_limit(M, sample_rate)
+
+
+def energy_scale(options: TdpcOptions, scenario: Scenario) -> float:
+    """eq. (15): the weight lam/mu of the slave side with energy scaling, else 1."""
+    c = scenario.controller
+    return c.force_scale / c.position_scale if options.energy_scaling else 1.0
+
+
+def max_damping(options: TdpcOptions, scenario: Scenario) -> tuple[float, float]:
+    """The damper limit of the master's and of the slave's port, Ns/m."""
+    if options.max_damping == "none":
+        return np.inf, np.inf
+    if options.max_damping is not None:
+        return float(options.max_damping), float(options.max_damping)
+    return tuple(default_max_damping(d.mass, scenario.sample_rate)  # type: ignore[return-value]
+                 for d in (scenario.master, scenario.slave))
+
+
+def dissipation_code(strategy: str) -> int:
+    """NEVER, ALWAYS or WHEN_NEGATIVE for a `*_dissipation` option."""
+    return _DISSIPATION_CODES[strategy]
+
+

@@ -1,0 +1,359 @@
+"""Scenario schema: one validated description of devices, controller, human, wall and TDPC.
+
+Unknown keys, wrong types, NaN/inf and out-of-range values are rejected by pydantic; the loader
+(`telepass.config.loading`) turns those rejections into one-line `ScenarioError`s.
+"""
+
+from __future__ import annotations
+
+import math
+import unicodedata
+from typing import Annotated, Literal, get_args
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+
+
+def _invertible(value: float) -> float:
+    """A number the build divides by: refused when its reciprocal overflows to inf."""
+    if value > 0 and math.isinf(1.0 / value):
+        raise ValueError("is too small to compute with (its reciprocal overflows to inf)")
+    return value
+
+
+def _squarable(value: float) -> float:
+    """A number the build squares: refused when its square overflows to inf."""
+    if math.isinf(value * value):
+        raise ValueError("is too large to compute with (its square overflows to inf)")
+    return value
+
+
+def _one_line(value: str) -> str:
+    """A name: no control character (NUL, newline, ...), so it stays one line and a file name."""
+    if any(unicodedata.category(c) == "Cc" for c in value):
+        raise ValueError("must not hold control characters such as NUL or a newline")
+    return value
+
+
+def _angular(value: float) -> float:
+    """A frequency the build turns into a rate, 2 pi f: refused when that overflows to inf."""
+    if math.isinf(2.0 * math.pi * value):
+        raise ValueError("is too large to compute with (2 pi times it overflows to inf)")
+    return value
+
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+# Masses and the sample rate: the build uses their reciprocals (1/M, T = 1/rate) and squares.
+Representable = Annotated[float, Field(gt=0), AfterValidator(_invertible),
+                          AfterValidator(_squarable)]
+
+Preset = Literal["none", "standard", "extended-full", "extended", "extended-conservative",
+                 "delayed", "delayed-extended"]
+PRESET_NAMES: tuple[str, ...] = get_args(Preset)  # `telepass.config.presets.PRESETS` defines each
+Dissipation = Literal["always", "when-negative", "never"]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+
+class Device(_Strict):
+    """A 1-DOF rigid body with viscous friction, eq. (1)."""
+
+    mass: Representable  # kg
+    damping: NonNegative  # Ns/m
+    initial_position: float = 0.0  # m
+
+
+class PD(_Strict):
+    """A PD-type block of the four-channel controller, C(s) = kv + kp / s on a velocity: force
+    kp q + kv v on the measured position q and velocity v."""
+
+    kp: float = 0.0  # N/m
+    kv: float = 0.0  # Ns/m
+
+
+class FourChannelBlocks(_Strict):
+    """The blocks of Lawrence's (1993) four-channel controller (`telepass.controllers.gains`); each
+    one left
+    out takes its default from `kp`, `kv`, `position_scale`, `force_scale`."""
+
+    cm: PD | None = None  # master's local position controller
+    cs: PD | None = None  # slave's local position controller
+    c1: PD | None = None  # master velocity -> slave force
+    c4: PD | None = None  # slave velocity -> master force (sign as Lawrence's: F_m = -C4 v_s)
+    c2: float | None = None  # environment force F_e -> master force
+    c3: float | None = None  # operator force F_h -> slave force
+    c5: float | None = None  # local force feedback at the slave (F_e)
+    c6: float | None = None  # local force feedback at the master (F_h)
+
+
+ControllerType = Literal["position-force", "position-position", "position-position-reflected",
+                         "four-channel", "gain-matrix", "state-space"]
+CONTROLLER_TYPES: tuple[str, ...] = get_args(ControllerType)
+GAIN_ROW = 6  # (q_m, q_s, v_m, v_s, F_h, F_e)
+MAX_ORDER = 4  # states of a state-space controller (each site keeps a copy, in registers)
+Matrix = list[list[float]]
+
+
+def _shape(name: str, value: Matrix | None, rows: int, cols: int) -> None:
+    if value is None:
+        raise ValueError(f"{name}: required by type 'state-space' (x(k+1) = A x + B y, "
+                         "(F_m, F_s) = C x + D y)")
+    if len(value) != rows or any(len(row) != cols for row in value):
+        raise ValueError(f"{name}: must be {rows} rows of {cols} numbers (got {len(value)} rows "
+                         f"of {[len(r) for r in value]})")
+
+
+class Controller(_Strict):
+    """A bilateral controller; `telepass.controllers.apply` turns it into gains.
+
+    `kp`, `kv`, `position_scale`, `force_scale` are the built-in controllers' parameters; the
+    scales are also the chain's ideal (eq. 13) and the energy scaling (eq. 15) of every type.
+    """
+
+    type: ControllerType = "position-force"
+    kp: NonNegative  # N/m
+    kv: NonNegative  # Ns/m
+    position_scale: Annotated[float, Field(gt=0), AfterValidator(_invertible)]  # mu; lam/mu
+    force_scale: Positive  # lam
+    gains: list[list[float]] | None = None  # gain-matrix: rows (F_m, F_s), columns GAIN_ROW
+    blocks: FourChannelBlocks | None = None  # four-channel: blocks set one by one
+    # state-space, discrete at the sample rate, on y = GAIN_ROW: x(k+1) = A x(k) + B y(k),
+    # (F_m, F_s) = C x(k) + D y(k); n = len(A) states, 1 <= n <= MAX_ORDER
+    A: Matrix | None = None
+    B: Matrix | None = None
+    C: Matrix | None = None
+    D: Matrix | None = None
+
+    @model_validator(mode="after")
+    def _keys_of_its_type(self) -> Controller:
+        if self.type == "gain-matrix":
+            if self.gains is None:
+                raise ValueError("gains: required by type 'gain-matrix' (two rows of six: "
+                                 "F_m and F_s on q_m, q_s, v_m, v_s, F_h, F_e)")
+            if len(self.gains) != 2 or any(len(row) != GAIN_ROW for row in self.gains):
+                raise ValueError(f"gains: must be two rows of six numbers (got "
+                                 f"{len(self.gains)} rows of {[len(r) for r in self.gains]})")
+            if not all(math.isfinite(g) for row in self.gains for g in row):
+                raise ValueError("gains: must be finite numbers")
+        elif self.gains is not None:
+            raise ValueError(f"gains: only for type 'gain-matrix' (this is {self.type!r})")
+        if self.blocks is not None and self.type != "four-channel":
+            raise ValueError(f"blocks: only for type 'four-channel' (this is {self.type!r})")
+        if self.type == "state-space":
+            n = len(self.A) if self.A else 0
+            if self.A is not None and not 1 <= n <= MAX_ORDER:
+                raise ValueError(f"A: a state-space controller has 1 to {MAX_ORDER} states "
+                                 f"(got {n})")
+            for name, rows, cols in (("A", n, n), ("B", n, GAIN_ROW), ("C", 2, n),
+                                     ("D", 2, GAIN_ROW)):
+                _shape(name, getattr(self, name), rows, cols)
+        else:
+            for name in ("A", "B", "C", "D"):
+                if getattr(self, name) is not None:
+                    raise ValueError(f"{name}: only for type 'state-space' (this is "
+                                     f"{self.type!r})")
+        return self
+
+
+class SineSetpoint(_Strict):
+    type: Literal["sine"]
+    amplitude: float  # m
+    frequency: Annotated[float, Field(ge=0), AfterValidator(_angular)]  # Hz
+    phase: float = 0.0  # rad
+    offset: float = 0.0  # m
+
+
+class ConstantSetpoint(_Strict):
+    type: Literal["constant"]
+    position: float = 0.0  # m
+
+
+Setpoint = Annotated[SineSetpoint | ConstantSetpoint, Field(discriminator="type")]
+
+
+class Human(_Strict):
+    """A spring-damper between a set-point trajectory and the master handle."""
+
+    stiffness: NonNegative  # N/m
+    damping: NonNegative  # Ns/m
+    setpoint: Setpoint
+
+
+class Segment(_Strict):
+    start: NonNegative  # s
+    stiffness: NonNegative  # N/m
+
+
+class Environment(_Strict):
+    """A unilateral spring wall; the slave is in contact while q_s < wall_position."""
+
+    wall_position: float  # m
+    damping: NonNegative = 0.0  # Ns/m, only while in contact
+    segments: list[Segment] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _segments_ordered(self) -> Environment:
+        if self.segments[0].start != 0.0:
+            raise ValueError("segments.0.start: the first segment must start at 0")
+        for i in range(1, len(self.segments)):
+            if self.segments[i].start <= self.segments[i - 1].start:
+                raise ValueError(f"segments.{i}.start: must be later than the start of segment "
+                                 f"{i - 1} ({self.segments[i - 1].start} s)")
+        return self
+
+    @property
+    def has_wall(self) -> bool:
+        """Whether anything is there to touch: a segment with stiffness, or wall damping. Without
+        one the slave moves through `wall_position` freely and no sample is in contact."""
+        return self.damping > 0.0 or any(seg.stiffness > 0.0 for seg in self.segments)
+
+
+class Tdpc(_Strict):
+    """Time Domain Passivity Control: a preset, optionally refined option by option."""
+
+    preset: Preset = "extended"
+    alpha: NonNegative = 1000.0  # eq. (16) gain, Ns/(m J)
+    # Ns/m. Omitted: per port, the sampled-data default M * sample_rate (half the limit
+    # 2 M * sample_rate beyond which a held damper destabilises the device, see
+    # `telepass.config.presets.sampled_damping_limit`); "none": unlimited, as in the paper.
+    max_damping: Positive | Literal["none"] | None = None
+    damper_location: Literal["master", "both"] = "master"  # "both": one at each port
+    device_dynamics: bool | None = None  # None: from the preset
+    master_dissipation: Dissipation | None = None
+    slave_dissipation: Dissipation | None = None
+    energy_scaling: bool | None = None
+    # 1/s, per-port presets: the slave's passivated reference is pulled back towards the
+    # received master position at this rate, inside the passivated flow (0: off)
+    drift_gain: NonNegative = 0.0
+
+
+class Sensors(_Strict):
+    """What the controller measures; all ideal by default. Noise is drawn from `seed`."""
+
+    velocity: Literal["backward-difference", "measured"] = "backward-difference"
+    # m, encoder step (positions quantised, q / step); 0: exact
+    position_resolution: Annotated[float, Field(ge=0), AfterValidator(_invertible)] = 0.0
+    force_noise: NonNegative = 0.0  # N, std of Gaussian noise on each force sensor (F_h, F_e)
+    force_bias: float = 0.0  # N, added to each force sensor
+
+
+class Actuators(_Strict):
+    max_force: Positive | None = None  # N, saturation of each actuator; None: unlimited
+
+
+class Integrator(_Strict):
+    """Plant integration between samples: classical RK4 with at least `substeps` steps."""
+
+    substeps: int = Field(default=2, ge=1, le=10_000)
+
+
+class Contact(_Strict):
+    """How presses, rebounds and contact verdicts are found (`telepass.metrics.contact`)."""
+
+    press_gap: Positive | None = None  # s; None: 4 periods of the slave's position loop
+    rebound_fraction: Annotated[float, Field(ge=0, lt=1)] = 0.05  # of the press's peak
+    rebound_floor: NonNegative = 1e-6  # m
+    decay_ratio: Annotated[float, Field(gt=0)] = 0.9  # successive heights at least this: bouncing
+
+
+Fraction = Annotated[float, Field(ge=0, lt=1)]
+
+
+class ChannelDirection(_Strict):
+    """The channel in one direction; see `telepass.sim.channel` for the exact definitions."""
+
+    delay: NonNegative = 0.0  # s, one way, constant part
+    jitter: NonNegative = 0.0  # s: half-width (uniform), std (normal), mean (pareto)
+    jitter_distribution: Literal["uniform", "normal", "pareto"] = "uniform"
+    loss: Fraction = 0.0  # long-run fraction of packets lost
+    loss_model: Literal["bernoulli", "gilbert-elliott"] = "bernoulli"
+    burst: Annotated[float, Field(ge=1)] = 3.0  # packets, mean loss burst (gilbert-elliott)
+    order: Literal["fifo", "newest"] = "fifo"
+
+
+class ChannelOverride(_Strict):
+    """Keys of one direction that differ from the [channel] table (unset: as there)."""
+
+    delay: NonNegative | None = None
+    jitter: NonNegative | None = None
+    jitter_distribution: Literal["uniform", "normal", "pareto"] | None = None
+    loss: Fraction | None = None
+    loss_model: Literal["bernoulli", "gilbert-elliott"] | None = None
+    burst: Annotated[float, Field(ge=1)] | None = None
+    order: Literal["fifo", "newest"] | None = None
+
+
+class Channel(ChannelDirection):
+    """Master -> slave (`forward`) and slave -> master (`backward`); all zero: ideal."""
+
+    forward: ChannelOverride = ChannelOverride()
+    backward: ChannelOverride = ChannelOverride()
+
+    @model_validator(mode="after")
+    def _feasible_bursts(self) -> Channel:
+        # Gilbert-Elliott with mean bursts of B packets leaves at least one good packet
+        # between bursts on average: its loss stays below B / (1 + B).
+        for name in ("forward", "backward"):
+            d = self.direction(name)
+            if d.loss_model == "gilbert-elliott" and d.loss >= d.burst / (1.0 + d.burst):
+                key = "loss" if getattr(self, name).loss is None else f"{name}.loss"
+                raise ValueError(f"{key}: {d.loss} is not reachable with gilbert-elliott bursts "
+                                 f"of {d.burst:g} packets (below {d.burst / (1 + d.burst):.3g})")
+        return self
+
+    def direction(self, name: str) -> ChannelDirection:
+        """The resolved parameters of `forward` or `backward`."""
+        override = getattr(self, name).model_dump(exclude_none=True)
+        base = {key: getattr(self, key) for key in ChannelDirection.model_fields}
+        return ChannelDirection(**{**base, **override})
+
+    @property
+    def ideal(self) -> bool:
+        """No delay, jitter or loss either way: each site sees the other's same sample."""
+        return all(d.delay == d.jitter == d.loss == 0.0
+                   for d in (self.direction("forward"), self.direction("backward")))
+
+
+MAX_SAMPLES = 100_000_000
+
+
+class Scenario(_Strict):
+    name: Annotated[str, Field(min_length=1), AfterValidator(_one_line)]
+    description: str = ""
+    duration: Positive  # s
+    sample_rate: Representable = 1000.0  # Hz
+    master: Device
+    slave: Device
+    controller: Controller
+    human: Human
+    environment: Environment
+    tdpc: Tdpc = Tdpc()
+    sensors: Sensors = Sensors()
+    actuators: Actuators = Actuators()
+    integrator: Integrator = Integrator()
+    contact: Contact = Contact()
+    channel: Channel = Channel()
+    seed: int = Field(default=0, ge=0, lt=2**63)  # of the sensor noise: same seed, same run
+
+    @model_validator(mode="after")
+    def _bounded_length(self) -> Scenario:
+        if self.duration * self.sample_rate > MAX_SAMPLES:
+            raise ValueError(f"duration: more than {MAX_SAMPLES} samples at this sample_rate")
+        if self.duration * self.sample_rate < 1:
+            raise ValueError("duration: shorter than one sample period")
+        return self
+
+    @model_validator(mode="after")
+    def _segments_in_run(self) -> Scenario:
+        for i, segment in enumerate(self.environment.segments):
+            if segment.start >= self.duration:
+                raise ValueError(f"environment.segments.{i}.start: {segment.start:g} s is not "
+                                 f"before the end of the run (duration = {self.duration:g} s)")
+        return self
+
+    @property
+    def n_samples(self) -> int:
+        """Number of sample periods; samples are k = 0 .. n_samples."""
+        return int(round(self.duration * self.sample_rate))

@@ -1,0 +1,1 @@
+"""The bilateral controller types: gain matrices, state-space forms, closed forms."""

@@ -1,0 +1,1 @@
+"""Files telepass writes: output directories, their record and lock, provenance, JSON."""

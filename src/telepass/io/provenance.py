@@ -1,0 +1,86 @@
+"""What every output says about itself, built in this one place for every writer.
+
+Each JSON output (`metrics.json` of run and reproduce, `complementarity.json`, the
+`design --json` answer, the sweep manifest `sweep.json`) starts with the same fields, and the
+attributes of `sweep.nc` hold them too:
+
+- `telepass_version`;
+- `command`: the argument list as given, `["telepass", *sys.argv[1:]]` from the command
+  line, null from the Python API;
+- `overrides`: the `--set` strings given (a list), or what the API call was given;
+- `seed`: the scenario's seed (of the sensor noise);
+- `scenario`: the resolved, validated scenario document (a dict; its `name` holds the name).
+
+Each run adds `tdpc_options`, its resolved TDPC options with their label. Nothing here reads
+the clock, so the same command writes the same bytes again.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING, Any
+
+from telepass._version import __version__
+from telepass.config.schema import Scenario
+from telepass.io.jsontext import to_json
+
+if TYPE_CHECKING:
+    from telepass.config.presets import TdpcOptions
+
+# A telepass.sim.result.Result; not imported, since Result imports this module.
+Result = Any
+Overrides = Sequence[str] | dict[str, Any] | None
+
+
+def header(scenario: Scenario, overrides: Overrides = None,
+           command: Sequence[str] | None = None) -> dict[str, Any]:
+    """The provenance fields, in the order every output has them."""
+    return {
+        "telepass_version": __version__,
+        "command": None if command is None else list(command),
+        "overrides": dict(overrides) if isinstance(overrides, dict) else list(overrides or []),
+        "seed": scenario.seed,
+        "scenario": document(scenario),
+    }
+
+
+def document(scenario: Scenario) -> dict[str, Any]:
+    """The resolved scenario as a JSON-ready dict; `Scenario.model_validate` reads it back."""
+    return scenario.model_dump(mode="json")
+
+
+def describe(payload: dict[str, Any], scenario: Scenario, overrides: Overrides = None,
+             command: Sequence[str] | None = None) -> dict[str, Any]:
+    """`payload` after the provenance fields; its own `scenario` (a name) gives way to the
+    whole document."""
+    body = {key: value for key, value in payload.items() if key != "scenario"}
+    return {**header(scenario, overrides, command), **body}
+
+
+def tdpc_options(options: TdpcOptions) -> dict[str, Any]:
+    """The resolved options of one run, as a dict, with the label that names the run."""
+    return {"label": options.label, **options.as_dict()}
+
+
+def preset_options(scenario: Scenario, presets: Iterable[str]) -> dict[str, dict[str, Any]]:
+    """`tdpc_options` of `scenario` run with each preset, by preset name."""
+    from telepass.config.presets import resolve
+
+    return {preset: tdpc_options(resolve(scenario.tdpc, preset)) for preset in presets}
+
+
+def run_entry(result: Result) -> dict[str, Any]:
+    """One run in a metrics.json: its metrics (the RUN dict) and its `tdpc_options`."""
+    return {**result.metrics, "tdpc_options": tdpc_options(result.tdpc)}
+
+
+def runs(results: Iterable[Result]) -> dict[str, dict[str, Any]]:
+    """Runs by label (see `TdpcOptions.label`), in the order given."""
+    return {result.tdpc.label: run_entry(result) for result in results}
+
+
+def netcdf_attrs(fields: dict[str, Any]) -> dict[str, str | int]:
+    """NetCDF attributes hold text and numbers: text and integers as they are, the rest
+    (the scenario document, lists, null) as strict JSON text."""
+    return {key: value if isinstance(value, str | int) and not isinstance(value, bool)
+            else to_json(value, compact=True) for key, value in fields.items()}

@@ -1,0 +1,1 @@
+"""What a run measured: contact verdicts, transparency and damper activity."""

@@ -1,0 +1,320 @@
+"""Metrics of one run: contact verdicts, damper activity and transparency per segment and phase.
+
+A sample is in contact when q_s < wall_position (never without a wall); presses, rebounds and
+verdicts are defined in `telepass.metrics.contact`. `contact_episodes` stays the raw count of
+entries
+into the wall. Per segment and phase (free space, contact):
+
+- damper energy: in period k, -F_pas(k) (q_m(k+1) - q_m(k)) - F_pas_s(k) (q_s(k+1) - q_s(k)),
+  the work the held damper forces took out of the devices (the integral of d v^2); damper
+  force RMS: that of sqrt(F_pas^2 + F_pas_s^2);
+- transparency against the ideal of eq. (13): position tracking error mu q_m - q_s (RMS),
+  force tracking error of the force felt by the operator, -F_h, against lam F_e (RMS), and the
+  damper's share of the force felt, RMS(F_pas) / RMS(F_h) (the master damper acts on the
+  operator's hand; null when no force is felt);
+- in contact, the stiffness the operator feels, -(slope of -F_h against q_m) by least squares
+  over the segment's contact samples, beside the wall's scaled stiffness mu lam K_e that an
+  ideal chain would display (eq. 13).
+
+`summarise` is compiled so a batched sweep computes the same numbers next to the kernel,
+without keeping time series; `metrics_dict` turns its row (and the press table) into the
+`metrics.json` RUN dict, with null for undefined or non-finite values.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from telepass.config.schema import Scenario
+from telepass.metrics.contact import (
+    DIVERGED,
+    P_MAX_REBOUND,
+    P_REBOUNDS,
+    P_SEG,
+    P_VERDICT,
+    PRESS_FIELDS,
+    VERDICTS,
+    contact_parameters,
+    felt_stiffness,
+    fit_add,
+    press_table,
+)
+from telepass.sim.channel import statistics as channel_statistics
+from telepass.sim.jit import JIT
+from telepass.sim.signals import (
+    F_E,
+    F_H,
+    F_PAS,
+    F_PAS_S,
+    H_ROW,
+    MARGIN_M,
+    MARGIN_S,
+    Q_M,
+    Q_S,
+    UNPAID_M,
+    UNPAID_S,
+    V_M,
+    V_S,
+)
+
+# Row layout: the whole-run figures, then SEGMENT_FIELDS for each segment.
+RUN_FIELDS = ("energy_balance_min", "energy_balance_max", "damper_energy",
+              "position_tracking_rms", "diverged", "diverged_at", "passivity_margin_min",
+              "unpaid_energy.master", "unpaid_energy.slave", "position_drift_rms",
+              "position_drift_final")
+PHASE_FIELDS = ("duration", "damper_energy", "damper_force_rms", "position_tracking_rms",
+                "felt_force_rms", "force_tracking_rms", "damper_share")
+SEGMENT_FIELDS = ("verdict", "press_count", "rebounds", "max_rebound", "contact_episodes",
+                  "max_penetration", *(f"free.{f}" for f in PHASE_FIELDS),
+                  *(f"contact.{f}" for f in PHASE_FIELDS), "contact.felt_stiffness")
+_N_RUN, _N_SEG, _N_PHASE = len(RUN_FIELDS), len(SEGMENT_FIELDS), len(PHASE_FIELDS)
+(S_VERDICT, S_PRESSES, S_REBOUNDS, S_MAX_REBOUND, S_EPISODES, S_PENETRATION) = range(6)
+S_PHASE = 6  # free-space fields start here, contact fields _N_PHASE later
+S_STIFFNESS = S_PHASE + 2 * _N_PHASE
+# Fields whose NaN means "undefined here", not an overflow.
+OPTIONAL = {"diverged_at", "damper_share", "felt_stiffness", "rebound_ratio", "restitution",
+            "impact_ratio",
+            "scaled_wall_stiffness"}
+# Unit of each metric, by the last part of its (flattened) name.
+UNITS = {"duration": "s", "damper_energy": "J", "damper_force_rms": "N", "max_penetration": "m",
+         "position_tracking_rms": "m", "force_tracking_rms": "N", "damper_share": "1",
+         "felt_force_rms": "N", "felt_stiffness": "N/m", "scaled_wall_stiffness": "N/m",
+         "rebound_ratio": "1", "restitution": "1", "impact_ratio": "1",
+         "peak_penetration": "m", "energy_balance_min": "J",
+         "energy_balance_max": "J", "diverged_at": "s", "start": "s", "end": "s",
+         "stiffness": "N/m", "contact_episodes": "1", "diverged": "1", "verdict": "1",
+         "press_count": "1", "sent": "1", "lost": "1", "mean_delay": "s",
+         "max_delay": "s", "reordered": "1", "rebounds": "1", "max_rebound": "m", "non_finite": "1",
+         "passivity_margin_min": "J", "unpaid_energy.master": "J", "unpaid_energy.slave": "J",
+         "position_drift_rms": "m", "position_drift_final": "m"}
+INTEGER_FIELDS = ("press_count", "rebounds", "contact_episodes")
+
+
+def metric_unit(name: str) -> str:
+    """The unit of a flattened metric name such as `segments.1.free.damper_energy`."""
+    return UNITS.get(name) or UNITS[name.rsplit(".", 1)[-1]]
+
+
+def row_length(n_segments: int) -> int:
+    return _N_RUN + _N_SEG * n_segments
+
+
+def press_capacity(n_samples: int) -> int:
+    """Rows a press table needs for a run of `n_samples` samples."""
+    return n_samples // 2 + 1
+
+
+def summary_parameters(scenario: Scenario) -> np.ndarray:
+    """(sample_rate, q_w, mu, lam, D, *`telepass.metrics.contact.contact_parameters`) of a scenario;
+    q_w = -inf without a wall (`Environment.has_wall`): then nothing is ever in contact;
+    D: the forward channel's constant delay in samples (`telepass.sim.delays.to_samples`)."""
+    from telepass.sim.delays import to_samples
+
+    c, env = scenario.controller, scenario.environment
+    q_w = env.wall_position if env.has_wall else -math.inf
+    delay = float(to_samples(scenario.channel.direction("forward").delay,
+                             float(scenario.sample_rate)))
+    return np.concatenate([[float(scenario.sample_rate), q_w, c.position_scale,
+                            c.force_scale, delay], contact_parameters(scenario)])
+
+
+@njit(**JIT, nogil=True)
+def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
+    """Fill `row` (RUN_FIELDS, SEGMENT_FIELDS) and `presses` from `out[:, :n_valid]`.
+
+    `params` = `summary_parameters`; `x_d` = the operator's set-point at each sample (or
+    empty when unknown: presses are then split by the gap alone); `presses` has
+    `press_capacity(n_valid)` rows or more. Returns the number of presses.
+    """
+    sample_rate, q_w, mu, lam, delay = params[0], params[1], params[2], params[3], int(params[4])
+    n_seg = starts.shape[0]
+    diverged = n_valid < n_total
+    row[:] = 0.0
+    pushing = mu * x_d[:n_valid] < q_w  # the operator's intent, seen at the slave
+    n_press = press_table(out[Q_S], out[V_S], out[Q_M], out[V_M], out[F_H], pushing, n_valid,
+                          diverged, sample_rate, q_w, starts, params[5:], presses)
+    # per segment and phase: sums of F_pas^2, |F_pas|^2 (master), F_h^2, e_q^2, e_F^2, count
+    sums = np.zeros((n_seg, 2, 6))
+    fit_A, fit_b = np.zeros((n_seg, 4, 4)), np.zeros((n_seg, 4))  # felt force, in contact
+    first_contact = np.full(n_seg, -1)
+    H_min, H_max = math.inf, -math.inf
+    err2, n_free = 0.0, 0
+    margin_min, drift2, drift = math.inf, 0.0, 0.0
+    seg = 0
+    was_in_contact = False
+    for k in range(n_valid):
+        t = k / sample_rate
+        while seg + 1 < n_seg and starts[seg + 1] <= t:
+            seg += 1
+        base = _N_RUN + _N_SEG * seg
+        q_s = out[Q_S, k]
+        in_contact = q_s < q_w
+        F_pas, F_pas_s = out[F_PAS, k], out[F_PAS_S, k]
+        energy = 0.0
+        if k + 1 < n_valid:
+            energy = (-F_pas * (out[Q_M, k + 1] - out[Q_M, k])
+                      - F_pas_s * (out[Q_S, k + 1] - out[Q_S, k]))
+        phase = 1 if in_contact else 0
+        e_q = mu * out[Q_M, k] - q_s
+        felt = -out[F_H, k]
+        e_F = felt - lam * out[F_E, k]
+        if in_contact:
+            if k == 0 or not was_in_contact:
+                row[base + S_EPISODES] += 1.0
+            row[base + S_PENETRATION] = max(row[base + S_PENETRATION], q_w - q_s)
+            if first_contact[seg] < 0:
+                first_contact[seg] = k
+            a_m = (out[V_M, k] - out[V_M, k - 1]) * sample_rate if k > 0 else 0.0
+            fit_add(fit_A[seg], fit_b[seg], out[Q_M, k] - out[Q_M, first_contact[seg]],
+                    out[V_M, k], a_m, felt)
+        else:
+            err2 += e_q * e_q
+            n_free += 1
+        row[base + S_PHASE + _N_PHASE * phase + 1] += energy
+        s = sums[seg, phase]
+        s[0] += F_pas * F_pas + F_pas_s * F_pas_s
+        s[1] += F_pas * F_pas
+        s[2] += felt * felt
+        s[3] += e_q * e_q
+        s[4] += e_F * e_F
+        s[5] += 1.0
+        row[2] += energy
+        H_min = min(H_min, out[H_ROW, k])
+        H_max = max(H_max, out[H_ROW, k])
+        margin_min = min(margin_min, out[MARGIN_M, k], out[MARGIN_S, k])
+        drift = mu * out[Q_M, max(k - delay, 0)] - q_s
+        drift2 += drift * drift
+        was_in_contact = in_contact
+    for i in range(n_press):
+        p = presses[i]
+        base = _N_RUN + _N_SEG * int(p[P_SEG])
+        row[base + S_VERDICT] = max(row[base + S_VERDICT], p[P_VERDICT])
+        row[base + S_PRESSES] += 1.0
+        row[base + S_REBOUNDS] += p[P_REBOUNDS]
+        row[base + S_MAX_REBOUND] = max(row[base + S_MAX_REBOUND], p[P_MAX_REBOUND])
+    for i in range(n_seg):
+        base = _N_RUN + _N_SEG * i
+        if diverged and (i + 1 == n_seg or starts[i + 1] * sample_rate > n_valid):
+            row[base + S_VERDICT] = DIVERGED  # the run diverged in this segment or before it
+        for phase in range(2):
+            s = sums[i, phase]
+            at = base + S_PHASE + _N_PHASE * phase
+            row[at] = s[5] / sample_rate
+            if s[5] > 0:
+                row[at + 2] = math.sqrt(s[0] / s[5])
+                row[at + 3] = math.sqrt(s[3] / s[5])
+                row[at + 4] = math.sqrt(s[2] / s[5])
+                row[at + 5] = math.sqrt(s[4] / s[5])
+            row[at + 6] = math.sqrt(s[1] / s[2]) if s[2] > 0 else math.nan
+        row[base + S_STIFFNESS] = felt_stiffness(fit_A[i], fit_b[i])
+    row[0] = H_min if n_valid else 0.0
+    row[1] = H_max if n_valid else 0.0
+    row[3] = math.sqrt(err2 / n_free) if n_free else 0.0
+    row[4] = 1.0 if diverged else 0.0
+    row[5] = n_valid / sample_rate if diverged else math.nan
+    if n_valid:
+        row[6] = margin_min
+        row[7], row[8] = out[UNPAID_M, n_valid - 1], out[UNPAID_S, n_valid - 1]
+        row[9] = math.sqrt(drift2 / n_valid)
+        row[10] = drift
+    return n_press
+
+
+def _clean(value: float, field: str, flags: list[str]) -> float | None:
+    """A finite value, or None (an undefined optional field, or flagged as non-finite)."""
+    if math.isfinite(value):
+        return value
+    if not (field in OPTIONAL and math.isnan(value)):
+        flags.append(field)
+    return None
+
+
+def metrics_dict(row: np.ndarray, scenario: Scenario,
+                 presses: np.ndarray | None = None) -> dict[str, Any]:
+    """The `metrics.json` RUN dict (see the README) from a `summarise` row and press table.
+
+    Without `presses` (as in a sweep) the segments carry no `presses` list.
+    """
+    flags: list[str] = []
+    run: dict[str, Any] = {name: _clean(v, name, flags)
+                           for name, v in zip(RUN_FIELDS, row[:_N_RUN].tolist(), strict=True)}
+    run["diverged"] = bool(run["diverged"])
+    run["unpaid_energy"] = {port: run.pop(f"unpaid_energy.{port}") for port in ("master", "slave")}
+    env, c = scenario.environment, scenario.controller
+    ends = [seg.start for seg in env.segments[1:]] + [scenario.duration]
+    segments = []
+    for i, (seg, end) in enumerate(zip(env.segments, ends, strict=True)):
+        values = row[_N_RUN + _N_SEG * i: _N_RUN + _N_SEG * (i + 1)].tolist()
+        entry: dict[str, Any] = {"start": seg.start, "end": min(end, scenario.duration),
+                                 "stiffness": seg.stiffness}
+        for name, value in zip(SEGMENT_FIELDS, values, strict=True):
+            phase, _, field = name.rpartition(".")
+            (entry.setdefault(phase, {}) if phase else entry)[field] = _clean(value, field, flags)
+        entry["verdict"] = VERDICTS[int(values[S_VERDICT])]
+        for field in INTEGER_FIELDS:
+            entry[field] = int(entry[field])
+        entry["contact"]["scaled_wall_stiffness"] = (c.position_scale * c.force_scale
+                                                     * seg.stiffness)
+        if presses is not None:
+            entry["presses"] = [_press_dict(p, scenario.sample_rate, flags)
+                                for p in presses if int(p[P_SEG]) == i]
+        segments.append(entry)
+    return {"segments": segments, **run, "non_finite": bool(flags),
+            "channel": channel_statistics(scenario)}
+
+
+def _press_dict(p: np.ndarray, sample_rate: float, flags: list[str]) -> dict[str, Any]:
+    values = dict(zip(PRESS_FIELDS, p.tolist(), strict=True))
+    return {"start": values["start"] / sample_rate, "end": values["end"] / sample_rate,
+            "verdict": VERDICTS[int(values["verdict"])], "rebounds": int(values["rebounds"]),
+            "max_rebound": _clean(values["max_rebound"], "max_rebound", flags),
+            "rebound_ratio": _clean(values["rebound_ratio"], "rebound_ratio", flags),
+            "restitution": _clean(values["restitution"], "restitution", flags),
+            "impact_ratio": _clean(values["impact_ratio"], "impact_ratio", flags),
+            "peak_penetration": _clean(values["peak_penetration"], "peak_penetration", flags),
+            "contact_episodes": int(values["contact_episodes"]),
+            "felt_stiffness": _clean(values["felt_stiffness"], "felt_stiffness", flags),
+            "complete": bool(values["complete"])}
+
+
+def setpoint_at_samples(scenario: Scenario, n_samples: int) -> np.ndarray:
+    """The operator's set-point x_d at samples k = 0 .. n_samples - 1 (as the batch has it);
+    read-only, shared by the runs that agree on it (`telepass.sim.setpoints.sample_table`)."""
+    from telepass.sim.setpoints import sample_table
+
+    return sample_table(scenario.human.setpoint, float(scenario.sample_rate), n_samples)
+
+
+def run_summary(scenario: Scenario, out: np.ndarray, n_valid: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The `summarise` row and press table of one kernel output (`out` of `run_sites`)."""
+    row = np.empty(row_length(len(scenario.environment.segments)))
+    presses = np.empty((press_capacity(n_valid), len(PRESS_FIELDS)))
+    n = summarise(out, n_valid, out.shape[1],
+                  np.array([seg.start for seg in scenario.environment.segments]),
+                  summary_parameters(scenario), setpoint_at_samples(scenario, out.shape[1]),
+                  row, presses)
+    return row, presses[:n]
+
+
+def kernel_metrics(scenario: Scenario, out: np.ndarray, n_valid: int) -> dict[str, Any]:
+    """Metrics of one kernel output, with each segment's presses."""
+    row, presses = run_summary(scenario, out, n_valid)
+    return metrics_dict(row, scenario, presses)
+
+
+def flatten(metrics: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Dotted names for a nested metrics dict: `segments.1.contact_episodes`, ..."""
+    flat: dict[str, Any] = {}
+    items = enumerate(metrics) if isinstance(metrics, list) else metrics.items()
+    for key, value in items:
+        name = f"{prefix}{key}"
+        if isinstance(value, dict | list):
+            flat.update(flatten(value, name + "."))
+        else:
+            flat[name] = value
+    return flat

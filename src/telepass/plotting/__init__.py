@@ -1,0 +1,1 @@
+"""Figures: one style, one module per figure family."""

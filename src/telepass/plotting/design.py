@@ -1,0 +1,166 @@
+"""Figures of `telepass design`: the paper's Fig. 1 from numbers, Re Z_in(jw), eta(w)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from telepass.analysis.criteria import llewellyn_eta, omega_grid
+from telepass.analysis.design import bep_limit_curve, has_closed_form
+from telepass.analysis.twoport import Chain, environment_impedance, hybrid, input_impedance
+from telepass.config.schema import Scenario
+from telepass.plotting.style import legend as _legend
+from telepass.plotting.style import new_figure
+from telepass.plotting.style import save as _save
+from telepass.plotting.style import title as _title
+
+
+def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = None,
+                   n: int | None = None):
+    """mu*lam bound against K_e_max (BEP), the AS line and the scenario's mu*lam (Fig. 1).
+
+    `n` stiffnesses, log-spaced over K_e_max / 50 .. 50 K_e_max (default: 400 with the closed
+    form, 24 numeric searches otherwise).
+    """
+    model = report.get("model", "continuous")
+    closed = has_closed_form(scenario)
+    ke_max = report["bounded_environment"]["ke_max"]
+    ks = np.geomspace(ke_max / 50, ke_max * 50, n or (400 if closed else 24))
+    bounds = bep_limit_curve(scenario, ks)
+    ml = report["mu_lambda"]
+    fig = new_figure((9.5, 4.5))
+    ax = fig.subplots()
+    guaranteed = report["bounded_environment"]["guaranteed_ke_max"]
+    edge = ks[-1] if guaranteed is None else min(max(guaranteed, ks[0]), ks[-1])
+    ax.axvspan(ks[0], edge, color="C2", alpha=0.12,
+               label="FD design guarantees passivity (BEP)")
+    if edge < ks[-1]:
+        ax.axvspan(edge, ks[-1], color="C3", alpha=0.12, label="TDPC must act")
+        ax.axvline(edge, color="C3", lw=1, ls=":")
+        ax.annotate(f"{edge:.4g} N/m", (edge, ml), textcoords="offset points", xytext=(4, 6),
+                    fontsize=8, color="C3")
+    ax.plot(ks, bounds, color="C0",
+            label="BEP bound on mu*lam, eq. (6)" + ("" if closed else " (numeric)")
+            + (" (continuous model)" if model != "continuous" else ""))
+    bep_max = report["bounded_environment"].get("mu_lambda_max")
+    if model != "continuous" and bep_max is not None:
+        ax.plot([ke_max], [bep_max], "o", color="C4",
+                label=f"{model} model: BEP bound at {ke_max:g} N/m = {bep_max:.4g}")
+    as_max = report["absolute_stability"]["mu_lambda_max"]
+    if as_max is not None:
+        ax.axhline(as_max, color="C1", ls="--", label=f"absolute stability, eq. (5): {as_max:.4f}")
+    ax.axhline(ml, color="k", lw=1, label=f"scenario mu*lam = {ml:.4g}")
+    ax.set_yscale("log")
+    ax.set_xscale("log")
+    ax.set_xlim(ks[0], ks[-1])
+    ax.set_xlabel("maximum environment stiffness $K_e^{max}$ [N/m]")
+    ax.set_ylabel("largest passive mu*lam [-]")
+    _title(fig, f"{scenario.name} ({model} model): mu*lam bound against environment stiffness"
+           " (Fig. 1)")
+    _legend(ax)
+    ax.grid(alpha=0.3, which="both")
+    return _save(fig, path)
+
+
+def _frequency_plot(w, y, label: str, level: float, level_label: str | None, ylabel: str,
+                    title: str, path):
+    """One curve against log frequency with a reference level line."""
+    fig = new_figure((9, 4))
+    ax = fig.subplots()
+    ax.semilogx(w, y, label=label)
+    ax.axhline(level, color="k", lw=0.8, ls="--" if level_label else "-", label=level_label)
+    ax.set_xlabel("angular frequency $\\omega$ [rad/s]")
+    ax.set_ylabel(ylabel)
+    _title(fig, title)
+    _legend(ax)
+    ax.grid(alpha=0.3, which="both")
+    return _save(fig, path)
+
+
+def plot_re_zin(scenario: Scenario, ke_max: float, path: str | Path | None = None,
+                model: str = "continuous"):
+    """Re Z_in(jw) with the slave on the stiffest wall K_e_max, and the zero line."""
+    chain = Chain.from_scenario(scenario, model)
+    w = omega_grid(chain, ke_max, n=2000)
+    z = input_impedance(hybrid(chain, w), environment_impedance(w, ke_max)).real
+    return _frequency_plot(w, z, f"Re $Z_{{in}}$, $K_e$ = {ke_max:g} N/m", 0.0, None,
+                           "Re $Z_{in}(j\\omega)$ [Ns/m]",
+                           f"{scenario.name} ({model} model): input impedance seen by the human"
+                           " (BEP)", path)
+
+
+def plot_eta(scenario: Scenario, path: str | Path | None = None, model: str = "continuous"):
+    """Llewellyn's eta(w) with the absolute-stability threshold eta = 1."""
+    chain = Chain.from_scenario(scenario, model)
+    w = omega_grid(chain, n=2000)
+    return _frequency_plot(w, llewellyn_eta(hybrid(chain, w)), "$\\eta(\\omega)$", 1.0,
+                           "$\\eta$ = 1", "Llewellyn's $\\eta$ [-]",
+                           f"{scenario.name} ({model} model): absolute stability (Llewellyn)",
+                           path)
+
+
+def plot_transparency(scenario: Scenario, ke: float, path: str | Path | None = None,
+                      model: str = "continuous"):
+    """Bode plot of Z_t / Z_e on the wall K_e for both models, with the ideal lam mu."""
+    from telepass.analysis.transparency import band, impedance_ratio
+
+    w = band(scenario, 2000)
+    f = w / (2 * np.pi)
+    fig = new_figure((9, 6))
+    mag, phase = fig.subplots(2, 1, sharex=True)
+    for name in ("continuous", "sampled"):
+        r = impedance_ratio(Chain.from_scenario(scenario, name), w, ke)
+        style = {"lw": 2.0 if name == model else 1.0, "ls": "-" if name == model else "--"}
+        mag.loglog(f, np.abs(r), label=f"{name} model", **style)
+        phase.semilogx(f, np.degrees(np.unwrap(np.angle(r))), **style)
+    c = scenario.controller
+    mag.axhline(c.position_scale * c.force_scale, color="k", lw=0.8, ls=":",
+                label="ideal, eq. (13): lam mu")
+    phase.axhline(0.0, color="k", lw=0.8, ls=":")
+    mag.set_ylabel("$|Z_t / Z_e|$ [-]")
+    phase.set_ylabel("phase [deg]")
+    phase.set_xlabel("frequency [Hz]")
+    for ax in (mag, phase):
+        ax.grid(alpha=0.3, which="both")
+    _legend(mag)
+    _title(fig, f"{scenario.name} ({model} model): transmitted impedance against the wall's, "
+           f"$K_e$ = {ke:g} N/m")
+    return _save(fig, path)
+
+
+def plot_identify(scenario: Scenario, report: dict, path: str | Path | None = None):
+    """Bode plot of the four measured hybrid entries against both models."""
+    from telepass.analysis.identify import measured_array
+
+    f = np.array(report["frequencies"])
+    fine = np.geomspace(f[0], f[-1], 400)
+    h = measured_array(report)
+    fig = new_figure((13, 5.5))
+    axes = fig.subplots(2, 4, sharex=True)
+    models = {m: hybrid(Chain.from_scenario(scenario, m), 2 * np.pi * fine)
+              for m in ("continuous", "sampled")}
+    for k, (i, j) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+        mag, ph = axes[0, k], axes[1, k]
+        ref = np.degrees(np.unwrap(np.angle(models["sampled"][:, i, j])))
+        for m, style in (("continuous", "--"), ("sampled", "-")):
+            mag.loglog(fine, np.abs(models[m][:, i, j]), style, label=f"{m} model")
+            curve = np.degrees(np.unwrap(np.angle(models[m][:, i, j])))
+            curve += 360.0 * np.round((ref[0] - curve[0]) / 360.0)  # the same branch
+            ph.semilogx(fine, curve, style)
+        meas = np.degrees(np.angle(h[:, i, j]))
+        meas += 360.0 * np.round((np.interp(f, fine, ref) - meas) / 360.0)
+        mag.loglog(f, np.abs(h[:, i, j]), "ko", ms=4, label="measured (kernel)")
+        ph.semilogx(f, meas, "ko", ms=4)
+        mag.set_title(f"$h_{{{i + 1}{j + 1}}}$", fontsize=10)
+        ph.set_xlabel("frequency [Hz]")
+        for ax in (mag, ph):
+            ax.grid(alpha=0.3, which="both")
+    axes[0, 0].set_ylabel("magnitude")
+    axes[1, 0].set_ylabel("phase [deg]")
+    _legend(axes[0, 3])
+    errs = ", ".join(f"{m} {100 * r['max_relative_error']:.2f} %"
+                     for m, r in report["models"].items())
+    _title(fig, f"{scenario.name}: hybrid matrix measured on the simulated chain (TDPC "
+           f"{report['tdpc']}); max error up to {report['compare_up_to_hz']:g} Hz: {errs}")
+    return _save(fig, path)

@@ -1,0 +1,1 @@
+"""The time-domain simulation: records, plant, sites, TDPC, ports, channel, loop, batch."""

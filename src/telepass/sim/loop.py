@@ -1,0 +1,157 @@
+"""The compiled run: the two sites and the channel composed per sample, the plant between.
+
+Per sample k (t_k = k / sample_rate):
+
+    plant state -> port forces F_h, F_e at t_k
+    master: sense -> packet_m(k)          slave: sense -> packet_s(k)
+    channel: the master holds packet_s(received_b[k]), the slave packet_m(received_f[k])
+    master: command -> F_m, F_pas         slave: command -> F_s, F_pas_s
+    record the signals; RK4 over [t_k, t_k+1) with the held, saturated forces
+
+On the ideal channel (`received[k] = k`) each site sees the other's packet of the same sample:
+exactly the single-controller chain of the paper. Before a site's first packet arrives the
+other holds a packet of it at rest at its initial reading, with no energy booked.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from telepass.sim.jit import JIT
+from telepass.sim.plant import DIVERGENCE_LIMIT, N_STATE, _port_forces, _rk4_period
+from telepass.sim.setpoints import setpoint_stage
+from telepass.sim.signals import (
+    E_IN_M,
+    E_IN_S,
+    E_OUT_M,
+    E_OUT_S,
+    F_E,
+    F_H,
+    F_M,
+    F_PAS,
+    F_PAS_S,
+    F_S,
+    H_ROW,
+    MARGIN_M,
+    MARGIN_S,
+    Q_M,
+    Q_S,
+    UNPAID_M,
+    UNPAID_S,
+    V_M,
+    V_S,
+    W_E,
+    W_H,
+    W_M,
+    W_S,
+)
+from telepass.sim.sites import Packet, command, sense
+
+PACKET_FIELDS = len(Packet._fields)  # a packet history row
+
+
+@njit(**JIT, inline="always")
+def _store(packets, k, p):
+    row = packets[k]
+    row[0], row[1], row[2], row[3], row[4], row[5] = p.q, p.v, p.F, p.dH, p.dK, p.dR
+    row[6], row[7] = p.E_in, p.E_need
+
+
+@njit(**JIT, inline="always")
+def _held(packets, index, previous, initial):
+    """The packet a receiver holds: the newest received (`index`), its energy since the one
+    held before (`previous`) unless it is that one's direct successor; `initial` before any.
+    The accumulated energies (E_in, E_need) are the newest packet's: they already count the
+    packets in between."""
+    if index < 0:
+        return initial
+    row = packets[index]
+    if index == previous:  # nothing new: the same readings, no new energy
+        return Packet(row[0], row[1], row[2], 0.0, 0.0, 0.0, row[6], row[7])
+    if index == previous + 1:
+        return Packet(row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7])
+    # packets were skipped (lost or overtaken): their energy still counts
+    dH = dK = dR = 0.0
+    for j in range(max(previous + 1, 0), index + 1):
+        dH += packets[j, 3]
+        dK += packets[j, 4]
+        dR += packets[j, 5]
+    return Packet(row[0], row[1], row[2], dH, dK, dR, row[6], row[7])
+
+
+@njit(**JIT)
+def run_sites(master, slave, m_state, s_state, m_initial, s_initial, plant, sp, noise,
+              received_f, received_b, n_periods, n_sub, out):
+    """Simulate samples k = 0 .. n_periods into `out` (SIGNALS x n_periods+1).
+
+    master/slave: `telepass.sim.sites.SiteParams`; m_state/s_state: their initial `SiteState`;
+    m_initial/s_initial: the packet each site holds of the other before the first arrives
+    (master's packet as seen by the slave, and the slave's as seen by the master);
+    received_f/received_b: the channel's tables (`telepass.sim.channel`), or empty for the
+    ideal channel; plant: `telepass.sim.plant.Plant`; sp: the set-point table
+    (`telepass.sim.setpoints`), or None to compute the set-point from `plant.human`; noise: the
+    force sensors' noise (2, n_periods+1), or (2, 0) for none.
+    Returns the number of valid samples (less than n_periods+1 when the run diverged).
+    """
+    T = 1.0 / master.sample_rate
+    x = np.zeros(N_STATE)
+    x[0] = plant.q_m0
+    x[2] = plant.q_s0
+    ideal = received_f.shape[0] == 0
+    packets_m = np.zeros((0 if ideal else n_periods + 1, PACKET_FIELDS))
+    packets_s = np.zeros((0 if ideal else n_periods + 1, PACKET_FIELDS))
+    held_m, held_s = -1, -1  # index of the packet each site holds of the other
+    noisy = noise.shape[1] > 0
+    rate = master.sample_rate
+    x_d, xdot_d = setpoint_stage(sp, plant.human, 0, n_sub, rate)
+    for k in range(n_periods + 1):
+        t = k / master.sample_rate
+        q_m, v_m, q_s, v_s = x[0], x[1], x[2], x[3]
+        if not (math.isfinite(q_m) and math.isfinite(q_s) and math.isfinite(v_m)
+                and math.isfinite(v_s)) or max(abs(q_m), abs(q_s), abs(v_m),
+                                               abs(v_s)) > DIVERGENCE_LIMIT:
+            return k
+        F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, plant, x_d, xdot_d)
+        own_m = sense(master, m_state, q_m, v_m, F_h, noise[0, k] if noisy else 0.0)
+        own_s = sense(slave, s_state, q_s, v_s, F_e, noise[1, k] if noisy else 0.0)
+        if ideal:
+            from_s, from_m = own_s, own_m
+        else:
+            _store(packets_m, k, own_m)
+            _store(packets_s, k, own_s)
+            from_s = _held(packets_s, received_b[k], held_m, s_initial)
+            from_m = _held(packets_m, received_f[k], held_s, m_initial)
+            held_m, held_s = received_b[k], received_f[k]
+        m_state, F_m, F_pas = command(master, m_state, own_m, from_s)
+        s_state, F_s, F_pas_s = command(slave, s_state, own_s, from_m)
+
+        out[Q_M, k] = q_m
+        out[Q_S, k] = q_s
+        out[V_M, k] = v_m
+        out[V_S, k] = v_s
+        out[F_H, k] = F_h
+        out[F_M, k] = F_m
+        out[F_S, k] = F_s
+        out[F_E, k] = F_e
+        out[F_PAS, k] = F_pas
+        out[F_PAS_S, k] = F_pas_s
+        out[H_ROW, k] = m_state.H
+        out[W_M, k] = x[4]
+        out[W_S, k] = x[5]
+        out[W_H, k] = x[6]
+        out[W_E, k] = x[7]
+        out[E_IN_M, k] = m_state.E_in
+        out[E_OUT_M, k] = m_state.E_out
+        out[MARGIN_M, k] = m_state.margin
+        out[UNPAID_M, k] = m_state.unpaid
+        out[E_IN_S, k] = s_state.E_in
+        out[E_OUT_S, k] = s_state.E_out
+        out[MARGIN_S, k] = s_state.margin
+        out[UNPAID_S, k] = s_state.unpaid
+        if k < n_periods:
+            x_d, xdot_d = _rk4_period(k, T, n_sub, x, plant, sp, rate, x_d, xdot_d,
+                                      m_state.F_held, s_state.F_held)
+    return n_periods + 1

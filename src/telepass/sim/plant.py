@@ -1,0 +1,100 @@
+"""The plant of the compiled run: signal rows, port forces and the RK4 step over one period.
+
+Data in, arrays out: the build step (`telepass.simulate`) turns a scenario into flat numbers;
+nothing here touches a Python object. The sites and the channel that compose a sample around
+this step are in `telepass.sim.sites` and `telepass.sim.loop`, which state the timing convention.
+The
+output rows are the physical (true) positions and forces.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from telepass.sim.jit import JIT
+from telepass.sim.models import device_acceleration, human_force, stiffness_at, wall_force
+from telepass.sim.setpoints import setpoint_stage
+
+N_STATE = 8  # q_m, v_m, q_s, v_s, and the work of actuator m, actuator s, human, environment
+DIVERGENCE_LIMIT = 10.0  # m or m/s: a state beyond this is reported as diverged
+
+
+class Plant(NamedTuple):
+    """The physical chain the sites act on: devices (eq. 1), operator and environment."""
+
+    master_mass: float  # kg
+    master_damping: float  # Ns/m
+    slave_mass: float  # kg
+    slave_damping: float  # Ns/m
+    q_m0: float  # m, initial positions, at rest
+    q_s0: float  # m
+    # (K_h N/m, B_h Ns/m, *`telepass.sim.setpoints.setpoint_parameters` of the set-point)
+    human: np.ndarray
+    wall_position: float  # m
+    wall_damping: float  # Ns/m, in contact only
+    starts: np.ndarray  # s, start of each stiffness segment
+    stiffnesses: np.ndarray  # N/m, of each segment
+
+
+@njit(**JIT, inline="always")
+def _port_forces(t, q_m, v_m, q_s, v_s, plant, x_d, xdot_d):
+    """F_h on the master and F_e on the slave at time t."""
+    F_h = human_force(plant.human[0], plant.human[1], x_d, xdot_d, q_m, v_m)
+    F_e = wall_force(plant.wall_position, stiffness_at(plant.starts, plant.stiffnesses, t),
+                     plant.wall_damping, q_s, v_s)
+    return F_h, F_e
+
+
+@njit(**JIT, inline="always")
+def _rates(t, q_m, v_m, q_s, v_s, plant, x_d, xdot_d, Fm, Fs):
+    """Accelerations (eq. 1) and the powers of actuator m, actuator s, human, environment."""
+    F_h, F_e = _port_forces(t, q_m, v_m, q_s, v_s, plant, x_d, xdot_d)
+    a_m = device_acceleration(plant.master_mass, plant.master_damping, v_m, F_h + Fm)
+    a_s = device_acceleration(plant.slave_mass, plant.slave_damping, v_s, F_e + Fs)
+    return a_m, a_s, Fm * v_m, Fs * v_s, F_h * v_m, F_e * v_s
+
+
+@njit(**JIT)
+def _rk4_period(k, T, n_sub, x, plant, sp, sample_rate, x_d, xdot_d, Fm, Fs):
+    """Advance the plant state `x` in place over period k with held forces.
+
+    The set-point is taken at every half RK4 step, stage i = k*2*n_sub + ... (`setpoint_stage`);
+    (x_d, xdot_d) is its value at the start of the period; returns its value at the end (the
+    next sample's), so a computed set-point is evaluated once per stage. The state lives in
+    scalars inside the period (registers, not memory): 2.3x faster.
+    """
+    h = T / n_sub
+    c = h / 6.0
+    q_m, v_m, q_s, v_s, W_m, W_s, W_h, W_e = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
+    for j in range(n_sub):
+        i0 = (k * n_sub + j) * 2
+        t = (k + j / n_sub) * T
+        xd_mid, xdotd_mid = setpoint_stage(sp, plant.human, i0 + 1, n_sub, sample_rate)
+        xd_end, xdotd_end = setpoint_stage(sp, plant.human, i0 + 2, n_sub, sample_rate)
+        a1m, a1s, p1m, p1s, p1h, p1e = _rates(t, q_m, v_m, q_s, v_s, plant, x_d, xdot_d, Fm, Fs)
+        qm2, vm2 = q_m + 0.5 * h * v_m, v_m + 0.5 * h * a1m
+        qs2, vs2 = q_s + 0.5 * h * v_s, v_s + 0.5 * h * a1s
+        a2m, a2s, p2m, p2s, p2h, p2e = _rates(t + 0.5 * h, qm2, vm2, qs2, vs2, plant, xd_mid,
+                                              xdotd_mid, Fm, Fs)
+        qm3, vm3 = q_m + 0.5 * h * vm2, v_m + 0.5 * h * a2m
+        qs3, vs3 = q_s + 0.5 * h * vs2, v_s + 0.5 * h * a2s
+        a3m, a3s, p3m, p3s, p3h, p3e = _rates(t + 0.5 * h, qm3, vm3, qs3, vs3, plant, xd_mid,
+                                              xdotd_mid, Fm, Fs)
+        qm4, vm4 = q_m + h * vm3, v_m + h * a3m
+        qs4, vs4 = q_s + h * vs3, v_s + h * a3s
+        a4m, a4s, p4m, p4s, p4h, p4e = _rates(t + h, qm4, vm4, qs4, vs4, plant, xd_end,
+                                              xdotd_end, Fm, Fs)
+        q_m += c * (v_m + 2.0 * vm2 + 2.0 * vm3 + vm4)
+        v_m += c * (a1m + 2.0 * a2m + 2.0 * a3m + a4m)
+        q_s += c * (v_s + 2.0 * vs2 + 2.0 * vs3 + vs4)
+        v_s += c * (a1s + 2.0 * a2s + 2.0 * a3s + a4s)
+        W_m += c * (p1m + 2.0 * p2m + 2.0 * p3m + p4m)
+        W_s += c * (p1s + 2.0 * p2s + 2.0 * p3s + p4s)
+        W_h += c * (p1h + 2.0 * p2h + 2.0 * p3h + p4h)
+        W_e += c * (p1e + 2.0 * p2e + 2.0 * p3e + p4e)
+        x_d, xdot_d = xd_end, xdotd_end
+    x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7] = q_m, v_m, q_s, v_s, W_m, W_s, W_h, W_e
+    return x_d, xdot_d

@@ -1,0 +1,162 @@
+"""The two-port passivity approach for a delayed channel: an observer and a controller per port.
+
+The paper's single balance (eq. 8) adds the energies of both actuators of the *same* sample; over
+a delayed channel no site knows the other's present, and a damper at the master cannot stop the
+energy the slave generates during the delay. The remedy (Ryu, Artigas, Preusche, Mechatronics
+2010; Artigas et al., IROS 2011) observes each port against the energy the *other* port has put
+in, received late with the packets. telepass observes the same ports as the paper, the two
+actuators, and books each with eq. (7), the energy of the force the actuator really held over
+the period:
+
+    dH(k) = -F_held(k-1) (q(k) - q(k-1))      (> 0: the device put energy into the controller)
+    E_in(k)  = E_in(k-1)  + max(dH(k), 0)        E_out(k) = E_out(k-1) + max(-dH(k), 0)
+
+Both are non-decreasing; each packet carries its sender's E_in. A site's margin is what it has
+received (the newest packet's E_in; a late, lost or repeated packet only makes it smaller),
+plus the credits of its own device's friction (eq. 12, by the Section V-B strategy of the
+site), minus what it has put out:
+
+    W_m = s E_in_s,rx + C_m - E_out_m            W_s = E_in_m,rx / s + C_s - E_out_s
+
+with s = lam/mu under energy scaling (eq. 15, energies compared in master units), else 1.
+W_m >= 0 and W_s >= 0 at every sample imply E_out_m + s E_out_s <= E_in_m + s E_in_s + credits:
+the controller and the channel together generate nothing, whatever the delays, in master units
+(with energy scaling the slave's energies are weighed by s, as in eq. 15: physically the slave
+may put out 1/s times what the master took in), and with respect to the encoder readings (a
+quantised encoder books F dq_measured, off the plant's work by up to resolution/2 per change of
+force).
+
+At both actuators the controller outputs a force (impedance causality), so both passivity
+controllers decide a force for the next period; they do it before that period's energy can be
+measured, on the prediction dq ~ v T (v the site's velocity estimate):
+
+- master (impedance type): it changes the master's force. First a harvest damper, eq. (16) on
+  the balance E_in_m - s (E_out_s - C_s + refused_s)_rx: the master takes from the operator the
+  energy the slave has spent, or refused to spend, beyond what it was given, so that a
+  position-force chain, whose master receives nothing in free space, can pay for the slave's
+  motion; its damping is at most `max_damping`. Then the force is cut so that the predicted
+  output F v T is no larger than max(W_m, 0) (`fit_output`: it only takes force away).
+- slave (admittance type): it modifies the velocity of its reference of the master, v_ref =
+  v_m,rx - c, whose position q_ref = q_m,rx - delta integrates the change (delta += T c), so
+  that the predicted output F_s v_s T is no larger than max(W_s, 0). With `drift_gain` K_d the
+  nominal correction c = -K_d delta pulls the reference back to the received master position,
+  inside the passivated flow (Fjakob's TDPA, research note A.2/A.3).
+
+What a controller could not pay (the error of its prediction, e.g. when the operator or the
+wall changes the force on the device within a period) is reported, not hidden: `unpaid` adds,
+each period, the part of the output energy that the margin did not cover when it was booked:
+
+    U(k) = U(k-1) + out(k)                      if W_before(k) <= 0
+    U(k) = U(k-1) + max(out(k) - W_before(k), 0) otherwise,   W_before = W(k) + out(k)
+
+so that W(k) >= -U(k) at every sample (by induction: received energy and credits only grow).
+The tests check what that rests on against quantities the observers do not compute: the work
+the plant integrated for each actuator, and the packets a constant delay delivers.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from telepass.config.presets import ALWAYS, WHEN_NEGATIVE
+from telepass.sim.jit import JIT
+from telepass.sim.tdpc import modulated_damping
+
+
+@njit(**JIT, inline="always")
+def split(E_in, E_out, dH):
+    """(E_in, E_out) after booking the period's eq. (7) energy dH."""
+    return (E_in + dH, E_out) if dH > 0.0 else (E_in, E_out - dH)
+
+
+@njit(**JIT)
+def observe(received, credit, E_out_before, out, dR, dissipation, unpaid):
+    """One period of a port's observer: (credit, margin, unpaid) after booking `out`.
+
+    `received`: the other port's E_in, in this port's units; `credit`: the friction credited so
+    far; `out`: this period's output energy (max(-dH, 0)); `dR`: this period's friction of the
+    device (eq. 12), credited `ALWAYS` or `WHEN_NEGATIVE` (only when the margin would be
+    negative without it, Section V-B).
+    """
+    if dissipation == ALWAYS or (dissipation == WHEN_NEGATIVE
+                                 and received + credit - E_out_before - out < 0.0):
+        credit += dR
+    before = received + credit - E_out_before
+    if before <= 0.0:
+        unpaid += out
+    elif out > before:
+        unpaid += out - before
+    return credit, before - out, unpaid
+
+
+@njit(**JIT, inline="always")
+def predicted_velocity(v, v_prev):
+    """2 v(k) - v(k-1): the next period's mean velocity if the forces stay as they were.
+
+    See `fit_output`, which adds what a change of the controller's force does.
+    """
+    return 2.0 * v - v_prev
+
+
+@njit(**JIT)
+def fit_output(F, v_next, T, margin, F_before, reach):
+    """The force nearest to F whose predicted output over the next period is at most
+    max(margin, 0), moving F towards 0 (the controller only takes force away).
+
+    The prediction. v(k) = (q(k) - q(k-1)) / T is the mean velocity over period k-1, held force
+    F_{k-1}; under constant other forces G on a mass M, the means of consecutive periods differ
+    by (a_{k-2} + a_{k-1}) T / 2 with a_j = (F_j + G) / M. Eliminating G, the mean over the next
+    period under a force F' is
+
+        v(k) + (v(k) - v(k-1)) + (F' - F_{k-2}) T / (2 M) = v_next + reach (F' - F_before),
+
+    `v_next` = 2 v(k) - v(k-1), `F_before` = F_{k-2}, `reach` = T / (2 M) > 0 (M from the site's
+    device model). The predicted output g(F') = F' (v_next + reach (F' - F_before)) T is convex
+    in F' with g(0) = 0, so the forces that fit form an interval around 0, between the roots of
+    reach F'^2 + b F' - allowed = 0, and the answer is F clipped to it. Each root is taken in
+    the form without cancellation (their product is -allowed / reach).
+    """
+    allowed = max(margin, 0.0) / T
+    b = v_next - reach * F_before
+    if F * (b + reach * F) <= allowed:
+        return F
+    root = math.sqrt(b * b + 4.0 * reach * allowed)
+    if b >= 0.0:
+        low = (-b - root) / (2.0 * reach)
+        high = 2.0 * allowed / (b + root) if b + root > 0.0 else 0.0
+    else:
+        high = (-b + root) / (2.0 * reach)
+        low = -2.0 * allowed / (root - b)
+    return min(max(F, low), high)
+
+
+@njit(**JIT)
+def master_force(F, v, v_next, T, margin, harvest, alpha, d_max, F_before, reach):
+    """The master's passivity-controlled force for the next period, from its command F.
+
+    First the harvest damper on the velocity estimate v, eq. (16) on `harvest` =
+    E_in_m - s (E_out_s - C_s + refused_s)_rx, at most `d_max`; then `fit_output` keeps the
+    output predicted from `v_next` (`predicted_velocity`) within the margin.
+    """
+    return fit_output(F - modulated_damping(harvest, alpha, d_max) * v, v_next, T, margin,
+                      F_before, reach)
+
+
+@njit(**JIT)
+def slave_correction(F, v_next, T, margin, sensitivity, F_before, reach):
+    """(force, extra velocity correction, refused energy) of the slave's admittance-type
+    controller; the refused energy is the predicted output it did not allow (`fit_output`).
+
+    `F`: the command with the nominal reference; `sensitivity`: g_q T + g_v, the slave row's
+    gains on the master's position (times T) and velocity, so that a correction c of the
+    reference velocity changes the command by -sensitivity c. The correction makes the command
+    `fit_output`'s force.
+    """
+    if sensitivity == 0.0:
+        return F, 0.0, 0.0
+    target = fit_output(F, v_next, T, margin, F_before, reach)
+    b = v_next - reach * F_before
+    refused = T * (F * (b + reach * F) - target * (b + reach * target))
+    return target, (F - target) / sensitivity, refused

@@ -1,0 +1,325 @@
+"""The two sites of the chain: what the master's and the slave's controllers compute per sample.
+
+Each site owns its device's sensors, its half of the bilateral controller and its copy of the
+passivity observer/controller. A sample has two phases, so that on the ideal channel each site
+sees the other's measurement of the same sample (as one controller computing both sides):
+
+1. `sense`: the site reads its encoder and force sensor, estimates its velocity and books the
+   energy of the period that just ended: eq. (7) at its actuator, and for the extended balance
+   its device's kinetic co-energy change (eq. 11) and friction (eq. 12). The result is the
+   site's `Packet`, what it sends to the other site.
+2. `command`: from its own packet and the newest packet received from the other site, the site
+   updates its balance (eq. 8 / 10 / 15 and the Section V-B strategies), computes its command
+   from its row of the controller's gain matrix and its modulated damper (eq. 16), and holds
+   the saturated force over the next period. A state-space controller adds its C row on the
+   site's own copy of the controller state, which the site then updates from the same view
+   (its own packet and the received one): on the ideal channel both copies are equal.
+
+Both sites keep the same single balance from the same increments, so on the ideal channel
+their copies are equal bit for bit; over a delayed channel each balances what it knows.
+Every run also observes each port on its own (`telepass.sim.ports`: E_in, E_out, margin, unpaid);
+under the per-port presets (`delayed`, `delayed-extended`) those observers drive the passivity
+controllers in place of the single balance.
+
+Parameters, states and packets are small immutable records (NamedTuples): compiled code keeps
+them in registers, and a real-time loop can call the same functions one sample at a time.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from telepass.errors import ScenarioError
+from telepass.sim.jit import JIT
+from telepass.sim.ports import master_force, observe, predicted_velocity, slave_correction, split
+from telepass.sim.tdpc import (
+    actuator_energy,
+    balance_update,
+    kinetic_coenergy,
+    modulated_damping,
+    viscous_dissipation,
+)
+
+
+class SiteParams(NamedTuple):
+    """One site: its device model (for the balance), sensors, controller row and TDPC."""
+
+    is_master: bool
+    sample_rate: float  # Hz
+    mass: float  # kg, device model used by eq. (11)
+    damping: float  # Ns/m, device model used by eq. (12)
+    resolution: float  # m, encoder step (0: exact)
+    bias: float  # N, force-sensor bias
+    noisy: bool  # force-sensor noise is added (drawn before the run)
+    max_force: float  # N, actuator saturation (inf: none)
+    velocity_measured: bool  # the true velocity instead of the backward difference
+    gains: tuple  # this site's row of the 2x6 gain matrix on (q_m, q_s, v_m, v_s, F_h, F_e)
+    tdpc: bool  # the balance is kept
+    dynamics: bool  # eq. (10): device co-energy and friction terms
+    diss_m: int  # master dissipation strategy (telepass.sim.tdpc NEVER/ALWAYS/WHEN_NEGATIVE)
+    diss_s: int  # slave dissipation strategy
+    scale: float  # eq. (15): weight of the slave side (lam/mu, or 1)
+    alpha: float  # eq. (16) gain
+    max_damping: float  # Ns/m, this site's damper limit
+    damper: bool  # this site has a modulated damper
+    per_port: bool  # the per-port observer drives this site's passivity controller
+    drift_gain: float  # 1/s, per-port slave: pull of its reference back to the master
+    sensitivity: float  # N s/m, per-port slave: g_q T + g_v of its row (`ports.slave_correction`)
+    rx_scale: float  # energy received from the other site, in this site's units (eq. 15)
+    # state-space controller (`telepass.controllers.gains.state_space`, padded with zeros to
+    # `telepass.config.schema.MAX_ORDER` = 4 states, the sizes below and in `state_update`,
+    # `site_from_row`): `gains` is this site's row of D; each site keeps its copy of the state
+    stateful: bool = False
+    ss_A: tuple = (0.0,) * 16  # A, row by row (4 x 4)
+    ss_B: tuple = (0.0,) * 24  # B, row by row (4 x 6)
+    ss_C: tuple = (0.0,) * 4  # this site's row of C
+
+
+class Packet(NamedTuple):
+    """What a site measured at one sample, and the energy it booked for the period before."""
+
+    q: float  # m, encoder reading
+    v: float  # m/s, velocity estimate
+    F: float  # N, force-sensor reading (F_h at the master, F_e at the slave)
+    dH: float  # J, eq. (7) at the site's actuator
+    dK: float  # J, eq. (11) change of the device's kinetic co-energy
+    dR: float  # J, eq. (12) friction of the device
+    E_in: float = 0.0  # J, the site's input energy so far (`telepass.sim.ports`)
+    E_need: float = 0.0  # J, its output energy so far less its credits, plus what it refused
+
+
+class SiteState(NamedTuple):
+    q_prev: float  # m, the previous encoder reading
+    v_prev: float  # m/s, the previous velocity estimate
+    F_held: float  # N, the actuator force held over the current period
+    H: float  # J, this site's copy of the monitored balance
+    first: bool  # no sample taken yet
+    E_in: float = 0.0  # J, the port's observer (`telepass.sim.ports`): input energy
+    E_out: float = 0.0  # J, output energy
+    credit: float = 0.0  # J, friction credited
+    margin: float = 0.0  # J
+    unpaid: float = 0.0  # J
+    received: float = 0.0  # J, the largest E_in received from the other site
+    delta: float = 0.0  # m (master units), per-port slave: received master position - reference
+    refused: float = 0.0  # J, per-port slave: predicted output its controller refused so far
+    F_before: float = 0.0  # N, the force held over the period before the current one
+    xc: tuple = (0.0, 0.0, 0.0, 0.0)  # this site's copy of a state-space controller's state
+
+
+@njit(**JIT)
+def initial_state(q0_measured):
+    """At rest before the run, reading `q0_measured`."""
+    return SiteState(q0_measured, 0.0, 0.0, 0.0, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                     0.0, (0.0, 0.0, 0.0, 0.0))
+
+
+@njit(**JIT)
+def at_rest(q0_measured):
+    """The packet a site holds of the other before the first arrives: at rest, no energy."""
+    return Packet(q0_measured, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@njit(**JIT, inline="always")
+def quantise(q, resolution):
+    """An encoder reading: q rounded to the nearest multiple of `resolution` (0: exact)."""
+    return resolution * np.round(q / resolution) if resolution > 0.0 else q
+
+
+@njit(**JIT, inline="always")
+def saturate(F, max_force):
+    return max(-max_force, min(max_force, F))
+
+
+@njit(**JIT, inline="always")
+def sense(p, s, q, v, F, noise):
+    """Phase 1: this site's packet from its true position, velocity and port force.
+
+    `noise` is this sample's force-sensor noise (used when `p.noisy`).
+    """
+    q_meas = quantise(q, p.resolution)
+    F_meas = F + p.bias
+    if p.noisy:
+        F_meas += noise
+    if p.velocity_measured:
+        v_est = v
+    elif s.first:
+        v_est = 0.0
+    else:
+        v_est = (q_meas - s.q_prev) * p.sample_rate
+    dq = q_meas - s.q_prev
+    dH = actuator_energy(s.F_held, dq)
+    E_in, E_out = split(s.E_in, s.E_out, dH)
+    return Packet(q_meas, v_est, F_meas, dH,
+                  kinetic_coenergy(p.mass, v_est) - kinetic_coenergy(p.mass, s.v_prev),
+                  viscous_dissipation(p.damping, dq, 1.0 / p.sample_rate), E_in,
+                  E_out - s.credit + s.refused)
+
+
+@njit(**JIT, inline="always")
+def command(p, s, own, other):
+    """Phase 2: (new state, command before its passivity controller, that controller's part).
+
+    `own` is this site's packet of this sample, `other` the newest one received from the
+    other site. The force held over the next period is the saturated sum of the two.
+    """
+    m, sl = (own, other) if p.is_master else (other, own)
+    T = 1.0 / p.sample_rate
+    H = s.H
+    if p.tdpc and not p.per_port and not s.first:
+        H = balance_update(H, m.dH, sl.dH, m.dK, sl.dK, m.dR, sl.dR, p.dynamics, p.diss_m,
+                           p.diss_s, p.scale)
+    # this port's observer (`telepass.sim.ports`), kept in every run
+    out = max(-own.dH, 0.0)  # the energy this period put into the device
+    received = max(s.received, other.E_in)
+    credit, margin, unpaid = observe(p.rx_scale * received, s.credit, s.E_out, out, own.dR,
+                                     p.diss_m if p.is_master else p.diss_s, s.unpaid)
+    g = p.gains
+    delta = s.delta
+    correction = 0.0
+    q_other, v_other = other.q, other.v
+    if p.per_port and not p.is_master:  # the slave's reference of the master
+        correction = -p.drift_gain * delta
+        q_other = other.q - (delta + T * correction)
+        v_other = other.v - correction
+    q_m, v_m = (m.q, m.v) if p.is_master else (q_other, v_other)
+    q_s, v_s = (q_other, v_other) if p.is_master else (sl.q, sl.v)
+    F = g[0] * q_m + g[1] * q_s + g[2] * v_m + g[3] * v_s
+    F += g[4] * m.F + g[5] * sl.F
+    xc = s.xc
+    if p.stateful:  # F = C x + D y, then x <- A x + B y, on this site's view y
+        F += p.ss_C[0] * xc[0] + p.ss_C[1] * xc[1] + p.ss_C[2] * xc[2] + p.ss_C[3] * xc[3]
+        xc = state_update(p.ss_A, p.ss_B, xc, (q_m, q_s, v_m, v_s, m.F, sl.F))
+    F_pas = 0.0
+    refused = s.refused
+    if p.per_port and p.is_master:
+        harvest = own.E_in - p.rx_scale * other.E_need  # the newest: E_need can fall
+        H = harvest
+        F_pas = master_force(F, own.v, predicted_velocity(own.v, s.v_prev), T, margin, harvest,
+                             p.alpha, p.max_damping, s.F_before, 0.5 * T / p.mass) - F
+    elif p.per_port:
+        F_pc, extra, not_allowed = slave_correction(F, predicted_velocity(own.v, s.v_prev), T,
+                                                    margin, p.sensitivity, s.F_before,
+                                                    0.5 * T / p.mass)
+        F_pas = F_pc - F
+        refused += not_allowed
+        correction += extra
+        delta += T * correction
+    elif p.damper:
+        F_pas = -modulated_damping(H, p.alpha, p.max_damping) * own.v
+    state = SiteState(own.q, own.v, saturate(F + F_pas, p.max_force), H, False, own.E_in,
+                      s.E_out + out, credit, margin, unpaid, received,
+                      delta, refused, s.F_held, xc)
+    return state, F, F_pas
+
+
+@njit(cache=True, inline="always")
+def _row(M, i, n, v):
+    """Row i of the row-major matrix M (n columns) times the n-tuple v."""
+    acc = 0.0
+    for j in range(n):
+        acc += M[i * n + j] * v[j]
+    return acc
+
+
+@njit(cache=True)
+def state_update(A, B, x, y):
+    """x(k+1) = A x(k) + B y(k) of a state-space controller (4 states, padded)."""
+    return (_row(A, 0, 4, x) + _row(B, 0, 6, y), _row(A, 1, 4, x) + _row(B, 1, 6, y),
+            _row(A, 2, 4, x) + _row(B, 2, 6, y), _row(A, 3, 4, x) + _row(B, 3, 6, y))
+
+
+def site_parameters(scenario, options) -> tuple[SiteParams, SiteParams]:
+    """The master's and the slave's `SiteParams` of a scenario run with TDPC `options`."""
+    from telepass.config.presets import dissipation_code, energy_scale, max_damping
+    from telepass.controllers.gains import gain_matrix
+
+    G = gain_matrix(scenario.controller)
+    sensors = scenario.sensors
+    T = 1.0 / float(scenario.sample_rate)
+    sensitivity = float(G[1, 0] * T + G[1, 2])  # the slave row on the master's motion
+    ss = state_space_rows(scenario.controller)
+    if options.per_port and ss is not None:
+        raise ScenarioError(f"scenario '{scenario.name}'", "controller.type",
+                            f"'state-space' has no site split for the per-port preset "
+                            f"{options.preset!r}: the slave's reference correction does not "
+                            "reach its state")
+    if options.per_port and sensitivity == 0.0:
+        raise ScenarioError(f"scenario '{scenario.name}'", "controller.type",
+                            f"{scenario.controller.type!r} has no site split for the per-port "
+                            f"preset {options.preset!r}: its slave does not follow the master")
+    scale = energy_scale(options, scenario)
+    d_max_m, d_max_s = max_damping(options, scenario)
+    common = {
+        "sample_rate": float(scenario.sample_rate), "resolution": sensors.position_resolution,
+        "bias": sensors.force_bias, "noisy": sensors.force_noise > 0.0,
+        "max_force": scenario.actuators.max_force or float("inf"),
+        "velocity_measured": sensors.velocity == "measured", "tdpc": options.enabled,
+        "dynamics": options.device_dynamics,
+        "diss_m": dissipation_code(options.master_dissipation),
+        "diss_s": dissipation_code(options.slave_dissipation),
+        "scale": scale, "alpha": float(options.alpha), "per_port": options.per_port,
+        "drift_gain": options.drift_gain,
+    }
+    master = SiteParams(is_master=True, mass=scenario.master.mass,
+                        damping=scenario.master.damping, gains=tuple(G[0].tolist()),
+                        max_damping=d_max_m, damper=options.enabled,
+                        sensitivity=0.0, rx_scale=scale, **common)
+    slave = SiteParams(is_master=False, mass=scenario.slave.mass,
+                       damping=scenario.slave.damping, gains=tuple(G[1].tolist()),
+                       max_damping=d_max_s,
+                       damper=options.enabled and options.damper_location == "both",
+                       sensitivity=sensitivity, rx_scale=1.0 / scale if scale else math.inf,
+                       **common)
+    if ss is not None:
+        A, B, C = ss
+        master = master._replace(stateful=True, ss_A=A, ss_B=B, ss_C=C[0])
+        slave = slave._replace(stateful=True, ss_A=A, ss_B=B, ss_C=C[1])
+    return master, slave
+
+
+def state_space_rows(controller):
+    """(A, B, (C row of F_m, C row of F_s)) as flat tuples padded to MAX_ORDER states, or
+    None for a static controller."""
+    from telepass.config.schema import MAX_ORDER
+    from telepass.controllers.gains import state_space
+
+    ss = state_space(controller)
+    if ss is None:
+        return None
+    A, B, C, _ = ss
+    n = len(A)
+    Ap, Bp = np.zeros((MAX_ORDER, MAX_ORDER)), np.zeros((MAX_ORDER, 6))
+    Cp = np.zeros((2, MAX_ORDER))
+    Ap[:n, :n], Bp[:n], Cp[:, :n] = A, B, C
+    return (tuple(Ap.ravel().tolist()), tuple(Bp.ravel().tolist()),
+            (tuple(Cp[0].tolist()), tuple(Cp[1].tolist())))
+
+
+def site_row(p: SiteParams | SiteState) -> np.ndarray:
+    """A site's record as one row of floats (field order, tuples such as the gains in place,
+    booleans as 1.0 / 0.0), for a batch of runs or a real-time loop's flat state."""
+    values: list[float] = []
+    for value in p:
+        values.extend(value if isinstance(value, tuple) else (float(value),))
+    return np.array(values)
+
+
+@njit(**JIT)
+def site_from_row(r):
+    """The inverse of `site_row`, inside compiled code."""
+    return SiteParams(r[0] != 0.0, r[1], r[2], r[3], r[4], r[5], r[6] != 0.0, r[7],
+                      r[8] != 0.0, (r[9], r[10], r[11], r[12], r[13], r[14]), r[15] != 0.0,
+                      r[16] != 0.0, int(r[17]), int(r[18]), r[19], r[20], r[21], r[22] != 0.0,
+                      r[23] != 0.0, r[24], r[25], r[26], r[27] != 0.0,
+                      _t4(r, 28) + _t4(r, 32) + _t4(r, 36) + _t4(r, 40),
+                      _t4(r, 44) + _t4(r, 48) + _t4(r, 52) + _t4(r, 56) + _t4(r, 60)
+                      + _t4(r, 64), _t4(r, 68))
+
+
+@njit(cache=True, inline="always")
+def _t4(r, i):
+    return (r[i], r[i + 1], r[i + 2], r[i + 3])

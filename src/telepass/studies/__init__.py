@@ -1,0 +1,1 @@
+"""Many runs answering one question: sweeps, complementarity maps, Section VI."""

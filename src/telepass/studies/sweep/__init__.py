@@ -1,0 +1,1 @@
+"""Parameter sweeps: grids, executors, the resumable store, chunks, NetCDF."""

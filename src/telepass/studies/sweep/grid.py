@@ -1,0 +1,141 @@
+"""Sweep grids: `KEY=SPEC` parsing, axes checked against the scenario, points in C order.
+
+SPEC is `start:stop:count` (linear, both ends included), `start:stop:countlog` (log-spaced,
+both ends > 0) or a comma list of values (TOML values, bare words as strings). An axis is one
+field, a value (not a table or list), given once under one name, with distinct values; a grid
+holds at most MAX_POINTS runs, counted before any is made.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import Any
+
+import numpy as np
+
+from telepass.config.loading import canonical_key, load_scenario, parse_value, value_at
+from telepass.config.schema import PRESET_NAMES, Scenario
+from telepass.errors import ScenarioError
+
+SOURCE = "--grid"
+# One sweep point: the overrides that make its scenario, and its TDPC preset.
+Point = tuple[dict[str, Any], str]
+MAX_POINTS = 100_000  # runs in one grid: ten times the benchmark sweep
+
+
+def parse_spec(key: str | None, spec: str, source: str = SOURCE) -> list[Any]:
+    """The values of one axis; a spec that does not parse is a ScenarioError naming `source`."""
+    spec = spec.strip()
+    if not spec:
+        raise ScenarioError(source, key, "empty value list")
+    if ":" in spec:
+        return _range(key, spec, source)
+    return [parse_value(item.strip(), key or source, source) for item in spec.split(",")]
+
+
+def _range(key: str | None, spec: str, source: str) -> list[float] | list[int]:
+    parts = spec.split(":")
+    if len(parts) != 3:
+        raise ScenarioError(source, key, f"expected start:stop:count or start:stop:countlog, "
+                            f"got {spec!r}")
+    raw_start, raw_stop, raw_count = (p.strip() for p in parts)
+    log = raw_count.endswith("log")
+    raw_count = raw_count.removesuffix("log")
+    try:
+        start, stop = float(raw_start), float(raw_stop)
+    except ValueError:
+        raise ScenarioError(source, key, f"start and stop must be numbers, got {spec!r}") from None
+    if not (math.isfinite(start) and math.isfinite(stop)):
+        raise ScenarioError(source, key, f"start and stop must be finite, got {spec!r}")
+    if not (raw_count.isascii() and raw_count.isdigit()) or int(raw_count) < 1:
+        raise ScenarioError(source, key, f"count must be a whole number >= 1, got {spec!r}")
+    count = int(raw_count)
+    check_count(count, source, key)
+    if count == 1 and start != stop:
+        raise ScenarioError(source, key, f"count 1 needs start == stop, got {spec!r}")
+    if log:
+        if start <= 0 or stop <= 0:
+            raise ScenarioError(source, key, f"a log range needs start and stop > 0, "
+                                f"got {spec!r}")
+        return np.geomspace(start, stop, count).tolist()
+    values = np.linspace(start, stop, count).tolist()
+    if raw_start.lstrip("+-").isdigit() and raw_stop.lstrip("+-").isdigit() and all(
+            v.is_integer() for v in values):
+        return [int(v) for v in values]  # integer fields (integrator.substeps) stay integers
+    return values
+
+
+def parse_grid(items: list[str]) -> dict[str, list[Any]]:
+    """`["KEY=SPEC", ...]` -> {key: values}, in the order given."""
+    grid: dict[str, list[Any]] = {}
+    for item in items:
+        key, sep, spec = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ScenarioError(SOURCE, item, "expected KEY=SPEC")
+        if key in grid:
+            raise ScenarioError(SOURCE, key, "given twice")
+        grid[key] = parse_spec(key, spec)
+    return grid
+
+
+def check_count(runs: int, source: str = SOURCE, key: str | None = None) -> None:
+    """Refuse more than MAX_POINTS runs (before their values or points are made)."""
+    if runs > MAX_POINTS:
+        raise ScenarioError(source, key, f"{runs} runs, more than the limit of {MAX_POINTS}")
+
+
+def check_axes(base: Scenario, grid: dict[str, list[Any]], presets: list[str]) -> None:
+    """Every axis is a distinct field with distinct values that each make a valid scenario on
+    their own; presets must exist; the grid stays within MAX_POINTS."""
+    if "tdpc.preset" in grid:
+        raise ScenarioError(SOURCE, "tdpc.preset", "use --tdpc for the preset axis")
+    check_count(math.prod(len(v) for v in grid.values()) * len(presets))
+    document = base.model_dump()
+    names: dict[str, str] = {}
+    for key, values in grid.items():
+        same = names.setdefault(canonical_key(key), key)
+        if same != key:
+            raise ScenarioError(SOURCE, key, f"the same field as {same}, given twice")
+        field = value_at(document, key, SOURCE)
+        if isinstance(field, dict | list):
+            kind = "table" if isinstance(field, dict) else "list"
+            raise ScenarioError(SOURCE, key, f"is a {kind}, not a value: grid one of its "
+                                f"fields (such as {_leaf_example(key, field)})")
+        seen: set[Any] = set()
+        for value in values:
+            made = value_at(load_scenario(base, {key: value}, SOURCE).model_dump(), key, SOURCE)
+            if made in seen:  # as validated: 1 and 1.0, or 0.0 and -0.0, are one value
+                raise ScenarioError(SOURCE, key, f"repeated value {value!r}")
+            seen.add(made)
+    for preset in presets:
+        if preset not in PRESET_NAMES:
+            raise ScenarioError("--tdpc", None, f"unknown preset {preset!r} (presets: "
+                                f"{', '.join(PRESET_NAMES)})")
+    if len(set(presets)) != len(presets):
+        raise ScenarioError("--tdpc", None, "repeated preset")
+
+
+def _leaf_example(key: str, node: Any) -> str:
+    """The first value under `node` (a table or list at `key`), as a grid key."""
+    while isinstance(node, dict | list) and node:
+        part, node = next(iter(node.items())) if isinstance(node, dict) else (0, node[0])
+        key = f"{key}.{part}"
+    return key
+
+
+def grid_points(grid: dict[str, list[Any]], presets: list[str]) -> list[Point]:
+    """The Cartesian product in C order (last axis, the preset, fastest)."""
+    keys = list(grid)
+    return [(dict(zip(keys, combo[:-1], strict=True)), combo[-1])
+            for combo in itertools.product(*grid.values(), presets)]
+
+
+def check_points(base: Scenario, points: list[Point], source: str = SOURCE) -> None:
+    """Every point makes a valid scenario that can be integrated and fits in memory: errors
+    before any run."""
+    from telepass.sim.simulate import run_substeps
+
+    for overrides, _ in points:
+        run_substeps(load_scenario(base, overrides, source))
