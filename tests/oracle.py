@@ -245,7 +245,7 @@ def simulate_slowly(sc: Scenario, preset: str) -> dict[str, list[float]]:
             sent[p].append(own[p])
         other = {}
         for p, o, table in (("m", "s", 1), ("s", "m", 0)):  # the backward table feeds the master
-            index = k if channel is None else channel[table][k]
+            index = k if channel is None else max(channel[table][k], holds[p])  # never back
             if index < 0:
                 other[p] = rest[o]
             else:

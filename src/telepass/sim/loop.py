@@ -62,24 +62,28 @@ def _store(packets, k, p):
 
 @njit(**JIT, inline="always")
 def _held(packets, index, previous, initial):
-    """The packet a receiver holds: the newest received (`index`), its energy since the one
-    held before (`previous`) unless it is that one's direct successor; `initial` before any.
-    The accumulated energies (E_in, E_need) are the newest packet's: they already count the
+    """(packet, index) a receiver holds: the newest received (`index`), its energy since the
+    one held before (`previous`) unless it is that one's direct successor; `initial` before any.
+    The held index never goes back: a table that names an older packet than the one held (a
+    recorded table may) changes nothing, so no packet's energy is booked twice. The
+    accumulated energies (E_in, E_need) are the newest packet's: they already count the
     packets in between."""
+    if index < previous:
+        index = previous
     if index < 0:
-        return initial
+        return initial, index
     row = packets[index]
     if index == previous:  # nothing new: the same readings, no new energy
-        return Packet(row[0], row[1], row[2], 0.0, 0.0, 0.0, row[6], row[7])
+        return Packet(row[0], row[1], row[2], 0.0, 0.0, 0.0, row[6], row[7]), index
     if index == previous + 1:
-        return Packet(row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7])
+        return Packet(row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7]), index
     # packets were skipped (lost or overtaken): their energy still counts
     dH = dK = dR = 0.0
     for j in range(max(previous + 1, 0), index + 1):
         dH += packets[j, 3]
         dK += packets[j, 4]
         dR += packets[j, 5]
-    return Packet(row[0], row[1], row[2], dH, dK, dR, row[6], row[7])
+    return Packet(row[0], row[1], row[2], dH, dK, dR, row[6], row[7]), index
 
 
 @njit(**JIT)
@@ -122,9 +126,8 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, plant, sp, 
         else:
             _store(packets_m, k, own_m)
             _store(packets_s, k, own_s)
-            from_s = _held(packets_s, received_b[k], held_m, s_initial)
-            from_m = _held(packets_m, received_f[k], held_s, m_initial)
-            held_m, held_s = received_b[k], received_f[k]
+            from_s, held_m = _held(packets_s, received_b[k], held_m, s_initial)
+            from_m, held_s = _held(packets_m, received_f[k], held_s, m_initial)
         m_state, F_m, F_pas = command(master, m_state, own_m, from_s)
         s_state, F_s, F_pas_s = command(slave, s_state, own_s, from_m)
 
