@@ -21,11 +21,12 @@ def test_the_paper_run_needs_its_arrays_press_table_and_setpoint_table():
     sc = telepass.load_scenario("paper")  # 15001 samples, 2 RK4 steps per period
     assert run_bytes(sc, 2) == {
         "output": 23 * 15001 * 8,
-        "result": 24 * 15001 * 8,
+        "time": 15001 * 8,
         "presses": (15001 // 2 + 1) * 13 * 8,
         "noise": 0,
         "setpoint": 2 * (15000 * 4 + 1) * 8,
         "channel": 0,  # the ideal channel has no tables
+        "packets": 0,
     }
     assert (len(SIGNALS), len(PRESS_FIELDS)) == (23, 13)
 
@@ -33,7 +34,8 @@ def test_the_paper_run_needs_its_arrays_press_table_and_setpoint_table():
 def test_a_delayed_channel_counts_its_tables_and_packets():
     # per direction: received and arrival (int64) and the packet history (float64)
     sc = telepass.load_scenario("paper", {"channel.delay": 0.05})
-    assert run_bytes(sc, 2)["channel"] == 2 * (2 + 8) * 15001 * 8  # 8 fields a packet
+    assert run_bytes(sc, 2)["channel"] == 2 * 2 * 15001 * 8
+    assert run_bytes(sc, 2)["packets"] == 2 * 8 * 15001 * 8  # 8 fields a packet
 
 
 def test_noise_is_counted_only_when_there_is_some():
@@ -46,7 +48,8 @@ def test_the_estimate_is_what_a_run_allocates():
     n_sub = plant_substeps(sc)
     estimate = run_bytes(sc, n_sub)
     result = telepass.simulate(sc, "extended")
-    assert sum(a.nbytes for a in result.arrays().values()) == estimate["result"]
+    assert result.t.nbytes == estimate["time"]
+    assert all(a.base is not None for a in result.series.values())  # rows, not copies
     *_, sp, noise, _, _, _, _ = site_inputs(sc, result.tdpc)
     assert sp.nbytes == estimate["setpoint"]
     assert noise.nbytes == estimate["noise"]
@@ -57,12 +60,12 @@ def test_the_estimate_is_what_a_run_allocates():
 
 def test_a_run_over_the_limit_is_refused_with_what_it_would_need():
     sc = telepass.load_scenario("paper", {"duration": 1e5})  # 1e8 samples
-    # 428 B a sample: 23 signal rows and their 24 copies in the Result (t too) at 8 B, plus the
-    # 52 B of press table, set-point and noise the budget counts: 4.28e10 B = 39.9 GiB
+    # 244 B a sample: 23 signal rows and the time axis at 8 B, 52 B of press table (13 fields
+    # every second sample), and the 4 MiB set-point table: 2.44e10 B = 22.7 GiB
     with pytest.raises(telepass.ScenarioError) as err:
         check_run_bytes(sc, 2)
     assert str(err.value) == ("scenario 'paper': duration: one run of 100000001 samples would "
-                              "need 39.9 GiB of memory (limit 2 GiB); shorten duration or lower "
+                              "need 22.7 GiB of memory (limit 2 GiB); shorten duration or lower "
                               "sample_rate")
 
 
@@ -81,7 +84,7 @@ def test_the_largest_run_accepted_is_the_last_within_the_limit():
             hi = mid
     assert sum(run_bytes(_at(lo), 2).values()) <= MAX_RUN_BYTES
     assert sum(run_bytes(_at(hi), 2).values()) > MAX_RUN_BYTES
-    assert 4.9e6 < lo < 5.1e6  # about 84 minutes at 1 kHz: 428 bytes per sample
+    assert 8.7e6 < lo < 8.9e6  # about 2.4 hours at 1 kHz: 244 bytes per sample
 
 
 class _CountingNumpy:
@@ -101,10 +104,40 @@ class _CountingNumpy:
 def test_simulate_refuses_before_allocating(monkeypatch):
     counting = _CountingNumpy()
     monkeypatch.setattr(simulate_module, "np", counting)
-    monkeypatch.setattr(budget, "MAX_RUN_BYTES", 10**6)  # the paper run needs 7.4 MB
-    with pytest.raises(telepass.ScenarioError, match=r"would need 0.00687 GiB .* 0.000931 GiB"):
+    monkeypatch.setattr(budget, "MAX_RUN_BYTES", 10**6)  # the paper run needs 4.6 MB
+    with pytest.raises(telepass.ScenarioError, match=r"would need 0.0043 GiB .* 0.000931 GiB"):
         telepass.simulate("paper", "none")
     assert counting.allocated == []
     monkeypatch.setattr(budget, "MAX_RUN_BYTES", 10**7)
     telepass.simulate("paper", "none")
     assert ((len(SIGNALS), 15001),) in counting.allocated  # the output array, once allowed
+
+
+def test_tracemalloc_sees_what_the_estimate_counts_outside_compiled_code():
+    # numpy arrays made from Python are traced; the compiled loop's own allocations (the
+    # packet histories) are not, so they are left out of the comparison; the rest is held at
+    # once, beside a few temporaries of a signal's length
+    # (measured: 3 for noise, 9 for a delayed channel)
+    import gc
+    import tracemalloc
+
+    from telepass.sim import channel, setpoints
+
+    for changes in ({"sensors.force_noise": 0.1}, {"channel.delay": 0.05}):
+        sc = telepass.load_scenario("paper", {"duration": 9.0, **changes})
+        telepass.simulate(sc, "extended")  # compiled, and its caches filled
+        setpoints.clear_caches()
+        channel.arrivals.cache_clear()
+        gc.collect()
+        tracemalloc.start()
+        try:
+            result = telepass.simulate(sc, "extended")
+            peak = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+        estimate = run_bytes(sc, plant_substeps(sc))
+        traced = sum(estimate.values()) - estimate["packets"]
+        temporaries = 12 * (sc.n_samples + 1) * 8  # e.g. the channel's delays as it draws them
+        assert traced <= peak <= traced + temporaries, (changes, peak, estimate)
+        del result
+

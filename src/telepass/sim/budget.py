@@ -1,16 +1,18 @@
 """The memory one run needs, estimated before anything is allocated, and its limit.
 
-A run holds the kernel's output array (one row per signal, one column per sample), the
-`Result`'s copy of it with its time axis, the press table of its metrics
-(`telepass.metrics.summary.press_capacity` rows), the force-sensor noise when there is any, and its
-share of the set-point table (`telepass.sim.setpoints`, at most 4 MiB), and with a delayed channel
-its tables and the packets each site sent. A scenario whose run would
-need more than `MAX_RUN_BYTES` is refused with one line saying how much it would need.
+A run holds the kernel's output array (one row per signal, one column per sample; the
+`Result`'s arrays are its rows, not copies, beside a time axis), the press table of its metrics
+(`telepass.metrics.summary.press_capacity` rows), the force-sensor noise when there is any, its
+share of the set-point table (`telepass.sim.setpoints`, at most 4 MiB), and with a delayed
+channel its tables (received and arrival, per direction) and the packets each site sent. A
+scenario whose run would need more than `MAX_RUN_BYTES` is refused with one line saying how
+much it would need. `tests/unit/test_budget.py` measures a run with tracemalloc against this.
 
 The limit is fixed, not a fraction of this machine's memory, so a scenario is accepted or
 refused alike on every machine and executor (a sweep checked here runs the same on a Dask
-worker); 2 GiB fits beside Python and the compiled code on any machine telepass runs on and
-holds about two hours at 1 kHz (the paper's 15 s need 5.5 MB).
+worker); 2 GiB fits beside Python and the compiled code on any machine telepass runs on. At
+244 bytes a sample (23 signals, the time axis, the press table) it holds about 2.4 hours at
+1 kHz, 1.5 hours with a delayed channel (404 bytes a sample); the paper's 15 s need 4.6 MB.
 """
 
 from __future__ import annotations
@@ -33,12 +35,14 @@ def run_bytes(scenario: Scenario, n_sub: int) -> dict[str, int]:
     noisy = scenario.sensors.force_noise > 0
     return {
         "output": len(SIGNALS) * samples * FLOAT,
-        "result": (len(SIGNALS) + 1) * samples * FLOAT,  # the copies and the time axis
+        "time": samples * FLOAT,  # the Result's t; its signals are rows of "output"
         "presses": press_capacity(samples) * len(PRESS_FIELDS) * FLOAT,
         "noise": 2 * samples * FLOAT if noisy else 0,
         "setpoint": table_bytes(scenario.n_samples, n_sub),
-        # a delayed channel: two directions' tables (received, arrival) and packet histories
-        "channel": 0 if scenario.channel.ideal else 2 * (2 + PACKET_FIELDS) * samples * FLOAT,
+        # a delayed channel: two directions' tables (received, arrival: int64) ...
+        "channel": 0 if scenario.channel.ideal else 2 * 2 * samples * FLOAT,
+        # ... and the packet history each site keeps in the compiled loop
+        "packets": 0 if scenario.channel.ideal else 2 * PACKET_FIELDS * samples * FLOAT,
     }
 
 
