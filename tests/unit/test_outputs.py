@@ -364,3 +364,26 @@ def test_leftover_temporaries_of_recorded_names_are_removed_by_the_next_command(
     names = {p.name for p in tmp_path.iterdir()}
     assert not names & set(killed)
     assert set(kept) | {".figure-old.png.qwertyui.tmp.png"} <= names
+
+
+def test_the_library_reports_through_its_logger_not_stderr(tmp_path, capfd, caplog):
+    # a second writer waits; the library says so through logging.getLogger("telepass"),
+    # which the command line prints and an API caller may route as it likes
+    import logging
+
+    holder = OutputDir(tmp_path, "other")
+    holder.lock()
+    monkey = outlock.TIMEOUT
+    outlock.TIMEOUT = 0.2
+    log = logging.getLogger("telepass")
+    saved = log.handlers[:]  # as an API caller has it: without the command line's handler
+    log.handlers = [caplog.handler]
+    try:
+        with caplog.at_level(logging.INFO, logger="telepass"), pytest.raises(OSError):
+            OutputDir(tmp_path, "second").write_text("x.txt", "x\n")
+    finally:
+        outlock.TIMEOUT = monkey
+        holder.close()
+        log.handlers = saved
+    assert any("waiting for another telepass command" in r.getMessage() for r in caplog.records)
+    assert "waiting" not in capfd.readouterr().err

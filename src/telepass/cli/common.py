@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+import sys
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
@@ -26,6 +28,24 @@ from telepass.errors import ScenarioError
 
 # Each command imports what it needs (numpy, pydantic, numba, scipy, matplotlib, dask) when it
 # runs, so that `telepass --help` and a mistyped option answer at once.
+
+
+class _StderrHandler(logging.Handler):
+    """What the library reports (logger `telepass`), one `telepass: ...` line on stderr; the
+    stream is looked up when a line is written (a test runner swaps it)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        sys.stderr.write(f"telepass: {record.getMessage()}\n")
+        sys.stderr.flush()
+
+
+def report_library_messages() -> None:
+    """Print the library's INFO messages (once per process)."""
+    log = logging.getLogger("telepass")
+    if not any(isinstance(h, _StderrHandler) for h in log.handlers):
+        log.addHandler(_StderrHandler())
+        log.setLevel(logging.INFO)
+        log.propagate = False
 
 
 class Group(TyperGroup):

@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 
 from telepass._version import __version__
-from telepass.cli.common import Group
+from telepass.cli.common import Group, report_library_messages
 from telepass.cli.complementarity import complementarity
 from telepass.cli.design import design
 from telepass.cli.identify import identify_command
@@ -31,7 +31,7 @@ def _print_version(value: bool) -> None:
 def _main(version: Annotated[bool, typer.Option(
         "--version", callback=_print_version, is_eager=True,
         help="Print the telepass version and exit.")] = False) -> None:
-    pass
+    report_library_messages()
 
 
 for command in (run, reproduce, design, sweep, complementarity):

@@ -1,21 +1,21 @@
 """One telepass command at a time writes into a directory.
 
-A command takes an exclusive `flock` on `DIR/.telepass-outputs.lock` before its first write
-and holds it until its last (`OutputDir.finish`), so two commands never interleave their
-files or lose each other's record entries. A second command waits for the first, saying so
-once on stderr, for at most `TIMEOUT` seconds, then gives up with an OSError (EBUSY). The lock
-file is removed when released; one left by a killed command is simply taken over (the kernel
-drops a dead process's lock). After taking the lock the holder checks that the file it locked
-is still the one at that name, so a removal racing with a waiter never gives two holders.
+A command takes an exclusive `flock` on `DIR/.telepass-outputs.lock` before its first write and
+holds it until its last (`OutputDir.finish`), so two commands never interleave their files or
+lose each other's record entries. A second command waits for the first, saying so once (logger
+`telepass`, level INFO: the command line prints it), for at most `TIMEOUT` seconds, then gives
+up with an OSError (EBUSY). The lock file is removed when released; one left by a killed
+command is simply taken over (the kernel drops a dead process's lock). After taking the lock
+the holder checks that the file it locked is still the one at that name, so a removal racing
+with a waiter never gives two holders.
 """
 
 from __future__ import annotations
 
-import contextlib
 import errno
+import logging
 import os
 import stat
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -32,10 +32,12 @@ TIMEOUT = 60.0  # s a second command waits for the first
 POLL = 0.05  # s
 
 
+log = logging.getLogger("telepass")
+
+
 def say_waiting(directory: Path, timeout: float) -> None:
-    sys.stderr.write(f"telepass: waiting for another telepass command writing to {directory} "
-                     f"(up to {timeout:g} s)\n")
-    sys.stderr.flush()
+    log.info("waiting for another telepass command writing to %s (up to %g s)", directory,
+             timeout)
 
 
 class DirectoryLock:
@@ -114,7 +116,9 @@ class DirectoryLock:
         fd, self.fd = self.fd, None
         try:
             if self._is_current(fd):
-                with contextlib.suppress(OSError):  # a read-only directory now: leave it
+                try:
                     os.unlink(self.path)
+                except OSError as exc:  # e.g. a read-only directory now: the next one takes it
+                    log.info("left %s in place (%s)", self.path, exc.strerror or exc)
         finally:
             os.close(fd)
