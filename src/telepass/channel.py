@@ -137,7 +137,7 @@ def _deliver(steps, lost, fifo):
             a = max(a, queue)
             queue = a
         arrival[i] = a
-        if a < n:
+        if 0 <= a < n:  # never write outside `newest`, whatever `steps` holds
             inside[n_inside] = i
             n_inside += 1
             newest[a] = max(newest[a], i)

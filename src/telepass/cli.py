@@ -25,6 +25,7 @@ from rich.progress import (
 )
 from rich.table import Table
 from rich.text import Text
+from typer._click.exceptions import NoArgsIsHelpError, UsageError  # typer 0.29 vendors click
 from typer.core import TyperGroup
 
 from telepass._version import __version__
@@ -40,7 +41,28 @@ class _Group(TyperGroup):
 
     def parse_args(self, ctx: typer.Context, args: list[str]) -> list[str]:
         ctx.meta.setdefault("telepass.command", ["telepass", *args])
-        return super().parse_args(ctx, args)
+        with _one_line_usage_errors():
+            return super().parse_args(ctx, args)
+
+    def invoke(self, ctx: typer.Context):
+        with _one_line_usage_errors():  # the command's own arguments are parsed in here
+            return super().invoke(ctx)
+
+
+@contextmanager
+def _one_line_usage_errors():
+    """A wrong option or argument as one line on stderr with exit 2, as every other user mistake
+    (click's own report is a usage line, a hint and a boxed message)."""
+    try:
+        yield
+    except NoArgsIsHelpError:
+        raise  # `telepass` alone: the help, as asked for by no_args_is_help
+    except UsageError as exc:
+        message = exc.format_message()
+        if isinstance(exc, typer.BadParameter) and exc.param is not None:
+            names = exc.param.opts if exc.param.param_type_name == "option" else [exc.param.name]
+            message = f"{'/'.join(names)}: {exc.message}"
+        raise _fail(" ".join(message.split()), 2) from None
 
 
 def _command(ctx: typer.Context) -> list[str]:

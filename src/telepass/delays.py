@@ -10,8 +10,13 @@ from __future__ import annotations
 import numpy as np
 
 _ROUNDING_SLACK = 1e-9  # samples
+# Samples are clipped to this before the cast, so that an unbounded jitter draw (normal, pareto)
+# neither overflows int64 nor wraps when added to a sample index: a packet delayed that long
+# arrives after any run (at most 1e8 samples), so it is not delivered.
+MAX_STEPS = 2.0**62
 
 
 def to_samples(seconds: np.ndarray | float, sample_rate: float) -> np.ndarray:
-    """Whole samples, nearest with halves up."""
-    return np.floor(np.asarray(seconds) * sample_rate + 0.5 + _ROUNDING_SLACK).astype(np.int64)
+    """Whole samples, nearest with halves up; within +-MAX_STEPS."""
+    steps = np.floor(np.asarray(seconds) * sample_rate + 0.5 + _ROUNDING_SLACK)
+    return np.clip(steps, -MAX_STEPS, MAX_STEPS).astype(np.int64)

@@ -13,7 +13,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from telepass.errors import ScenarioError
+from telepass.errors import ScenarioError, shortened
 from telepass.scenario import Scenario
 from telepass.tomltext import loads, parse, read_file
 
@@ -104,13 +104,8 @@ def _describe(error: dict[str, Any], data: dict[str, Any]) -> tuple[str, str]:
         field, problem = problem.split(": ", 1)  # a model validator names its field first
         path.extend(field.split("."))
     elif not isinstance(error.get("input"), dict | list):
-        problem += f" (got {_shortened(repr(error.get('input')))})"
+        problem += f" (got {shortened(repr(error.get('input')))})"
     return ".".join(path) or "(top level)", problem
-
-
-def _shortened(text: str, limit: int = 60) -> str:
-    """`text`, cut to `limit` characters: a 1 MiB value stays out of the one-line message."""
-    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
 
 
 def _siblings(path: list[str]) -> list[str]:
@@ -165,7 +160,7 @@ def parse_value(raw: str, key: str, source: str = "--set") -> Any:
     except tomllib.TOMLDecodeError:
         if raw and all(c.isalnum() or c in "-_." for c in raw):
             return raw
-        raise ScenarioError(source, key, f"cannot parse value {_shortened(repr(raw))}") from None
+        raise ScenarioError(source, key, f"cannot parse value {shortened(repr(raw))}") from None
 
 
 def _assign(data: dict[str, Any], key: str, value: Any, source: str) -> None:

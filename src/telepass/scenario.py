@@ -258,13 +258,19 @@ class Contact(_Strict):
 
 
 Fraction = Annotated[float, Field(ge=0, lt=1)]
+# Channel times are bounded so that their sample arithmetic stays far inside int64: each of
+# delay and jitter at most MAX_DELAY seconds and MAX_DELAY_SAMPLES samples at the sample rate
+# (`Scenario._bounded_delays`); a drawn total delay is clipped in `telepass.delays.to_samples`.
+MAX_DELAY = 3600.0  # s
+MAX_DELAY_SAMPLES = 2**32
+Delay = Annotated[float, Field(ge=0, le=MAX_DELAY)]
 
 
 class ChannelDirection(_Strict):
     """The channel in one direction; see `telepass.channel` for the exact definitions."""
 
-    delay: NonNegative = 0.0  # s, one way, constant part
-    jitter: NonNegative = 0.0  # s: half-width (uniform), std (normal), mean (pareto)
+    delay: Delay = 0.0  # s, one way, constant part; at most MAX_DELAY
+    jitter: Delay = 0.0  # s: half-width (uniform), std (normal), mean (pareto); <= MAX_DELAY
     jitter_distribution: Literal["uniform", "normal", "pareto"] = "uniform"
     loss: Fraction = 0.0  # long-run fraction of packets lost
     loss_model: Literal["bernoulli", "gilbert-elliott"] = "bernoulli"
@@ -275,8 +281,8 @@ class ChannelDirection(_Strict):
 class ChannelOverride(_Strict):
     """Keys of one direction that differ from the [channel] table (unset: as there)."""
 
-    delay: NonNegative | None = None
-    jitter: NonNegative | None = None
+    delay: Delay | None = None
+    jitter: Delay | None = None
     jitter_distribution: Literal["uniform", "normal", "pareto"] | None = None
     loss: Fraction | None = None
     loss_model: Literal["bernoulli", "gilbert-elliott"] | None = None
@@ -342,6 +348,20 @@ class Scenario(_Strict):
             raise ValueError(f"duration: more than {MAX_SAMPLES} samples at this sample_rate")
         if self.duration * self.sample_rate < 1:
             raise ValueError("duration: shorter than one sample period")
+        return self
+
+    @model_validator(mode="after")
+    def _bounded_delays(self) -> Scenario:
+        for name in ("forward", "backward"):
+            d = self.channel.direction(name)
+            for key in ("delay", "jitter"):
+                samples = getattr(d, key) * self.sample_rate
+                if samples > MAX_DELAY_SAMPLES:
+                    own = getattr(getattr(self.channel, name), key) is not None
+                    raise ValueError(f"channel.{name + '.' if own else ''}{key}: "
+                                     f"{getattr(d, key):g} s is {samples:.4g} samples at "
+                                     f"sample_rate {self.sample_rate:g}, more than "
+                                     f"{MAX_DELAY_SAMPLES} (2^32)")
         return self
 
     @model_validator(mode="after")

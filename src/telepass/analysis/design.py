@@ -130,8 +130,9 @@ def design_report(scenario: Scenario, ke_max: float | None = None,
         if ke_max == 0:
             raise ScenarioError(f"scenario '{scenario.name}'", "environment.segments",
                                 "no wall to design for (every segment is 0 N/m); give --ke-max")
-    if not (ke_max > 0 and math.isfinite(ke_max)):
-        raise ScenarioError("--ke-max", None, f"must be a finite stiffness > 0 (got {ke_max})")
+    if not 0 < ke_max <= HUGE_STIFFNESS:  # beyond it the walls are all guaranteed or none
+        raise ScenarioError("--ke-max", None, f"must be a finite stiffness > 0, at most "
+                            f"{HUGE_STIFFNESS:g} N/m (got {ke_max})")
     if not (be_max >= 0 and math.isfinite(be_max)):
         raise ScenarioError("be_max", None, f"must be a finite damping >= 0 (got {be_max})")
     check_model(model)

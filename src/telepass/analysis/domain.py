@@ -86,7 +86,7 @@ def check_analysable(scenario: Scenario, model: str = "continuous") -> None:
     source = f"scenario '{scenario.name}'"
     _check_operator_force(scenario, source)
     if model == "sampled":
-        _check_registers(scenario, source)
+        check_registers(scenario)
     c = scenario.controller
     mu_lambda = c.position_scale * c.force_scale
     if not mu_lambda <= MAX_MU_LAMBDA:
@@ -137,7 +137,9 @@ def _check_damping(scenario: Scenario, source: str) -> None:
                         "than the frequency-domain analysis resolves")
 
 
-def _check_registers(scenario: Scenario, source: str) -> None:
+def check_registers(scenario: Scenario) -> None:
+    """Refuse (ScenarioError) channel delays whose packet registers make the sampled model's
+    exact closed loop larger than MAX_REGISTER_STATES (`design` and `identify` use its poles)."""
     from telepass.analysis.sampled_poles import register_states
     from telepass.analysis.twoport import Chain
 
@@ -149,9 +151,10 @@ def _check_registers(scenario: Scenario, source: str) -> None:
     name = "forward" if D_f >= D_b else "backward"
     key = "channel.delay" if getattr(scenario.channel, name).delay is None else \
         f"channel.{name}.delay"
-    raise ScenarioError(source, key, f"delays of {D_f} (forward) and {D_b} (backward) samples "
-                        f"put {n} packet registers in the sampled model's exact poles, beyond "
-                        f"the {MAX_REGISTER_STATES} it computes with (use --model continuous)")
+    raise ScenarioError(f"scenario '{scenario.name}'", key, f"delays of {D_f} (forward) and "
+                        f"{D_b} (backward) samples put {n} packet registers in the sampled "
+                        f"model's exact poles, beyond the {MAX_REGISTER_STATES} it computes with "
+                        "(design: use --model continuous)")
 
 
 def _check_operator_force(scenario: Scenario, source: str) -> None:

@@ -20,8 +20,10 @@ from typing import Any
 
 import numpy as np
 
+from telepass.analysis.domain import check_registers
 from telepass.analysis.sampled_poles import closed_loop_poles
 from telepass.analysis.twoport import MODELS, Chain, channel_report, hybrid
+from telepass.errors import ScenarioError
 from telepass.loading import load_scenario
 from telepass.scenario import Scenario
 from telepass.simulate import simulate
@@ -50,7 +52,9 @@ def settle_time(scenario: Scenario, wall: float) -> float:
     slowest pole of the experiments' loops (sampled model, grip on the master, slave free or on
     the wall) when that is longer (at most MAX_SETTLE). The preload's transient must have died
     out: a 20 ms channel delay brings the paper's contact mode to 4.4 1/s (1.5 s would leave
-    e^-6.6 of it, 10 % of h12 at 47 Hz); without delay the slowest is 11.4 1/s (1.5 s = 17)."""
+    e^-6.6 of it, 10 % of h12 at 47 Hz); without delay the slowest is 11.4 1/s (1.5 s = 17).
+    Delays beyond `design`'s register cap are refused (ScenarioError), as there."""
+    check_registers(scenario)
     chain = Chain.from_scenario(scenario, "sampled")
     decay = min(float(np.min(-closed_loop_poles(chain, k, 0.0, (0.0, GRIP_DAMPING,
                                                                    GRIP_STIFFNESS)).real))
@@ -75,8 +79,11 @@ def _experiment(scenario: Scenario, f: float, wall: float | None, tdpc: str,
     result = simulate(load_scenario(scenario, over), tdpc=tdpc)
     t = np.arange(len(result.q_s)) / scenario.sample_rate
     keep = t >= t[-1] - window + 0.5 / scenario.sample_rate
-    if wall is not None and not np.all(result.q_s[keep] < 0.0):
-        raise RuntimeError(f"identify: the slave left the wall at {f:g} Hz")
+    if wall is not None and not np.all(result.q_s[keep] < 0.0):  # NaN too: diverged
+        raise ScenarioError(f"scenario '{scenario.name}'", None, f"identify: the slave left the "
+                            f"wall of {wall:g} N/m at {f:g} Hz in the contact experiment, so h12 "
+                            "and h22 cannot be measured (the chain is not stable pressed on it: "
+                            "try a softer --wall, or TDPC)")
     return tuple(phasor(t[keep], getattr(result, name)[keep], f)
                  for name in ("v_m", "F_h", "v_s", "F_e"))
 
