@@ -18,5 +18,6 @@ MAX_STEPS = 2.0**62
 
 def to_samples(seconds: np.ndarray | float, sample_rate: float) -> np.ndarray:
     """Whole samples, nearest with halves up; within +-MAX_STEPS."""
-    steps = np.floor(np.asarray(seconds) * sample_rate + 0.5 + _ROUNDING_SLACK)
+    with np.errstate(over="ignore"):  # an inf product is clipped as any other
+        steps = np.floor(np.asarray(seconds) * sample_rate + 0.5 + _ROUNDING_SLACK)
     return np.clip(steps, -MAX_STEPS, MAX_STEPS).astype(np.int64)

@@ -211,6 +211,59 @@ CASES = [
      "--set: human.setpoint.frequency: is too large to compute with (2 pi times it overflows"),
     (None, ["run", "paper", "--set", "controller.kp=1" + "0" * 400],
      "--set: controller.kp: Input should be a valid number (got 1000000000"),
+    # Channel times beyond int64 sample arithmetic (1e308 s gave a negative mean delay, heap
+    # corruption, a SIGSEGV in a sweep); the API and the tables: test_overflow_safety.py.
+    (None, ["run", "paper", "--set", "channel.delay=1e308"],
+     "--set: channel.delay: Input should be less than or equal to 3600"),
+    (None, ["run", "paper", "--set", "channel.forward.delay=1e300"],
+     "--set: channel.forward.delay: Input should be less than or equal to 3600"),
+    (None, ["run", "paper", "--set", "channel.jitter=1e308", "--set",
+      "channel.jitter_distribution=normal"], "--set: channel.jitter: Input should be less"),
+    (None, ["run", "paper", "--set", "channel.jitter=1e308", "--set",
+      "channel.jitter_distribution=pareto"], "--set: channel.jitter: Input should be less"),
+    (None, ["run", "paper", "--set", "channel.delay=9.2e15", "--set", "channel.order=newest"],
+     "--set: channel.delay: Input should be less than or equal to 3600"),
+    (None, ["run", "paper", "--set", "channel.backward.jitter=3600.5"],
+     "--set: channel.backward.jitter: Input should be less than or equal to 3600"),
+    # Within 3600 s, but beyond 2^32 samples at the sample rate.
+    (None, ["run", "paper", "--set", "sample_rate=1e100", "--set", "duration=1e-99", "--set",
+      "environment.segments=[{start=0.0, stiffness=1.0}]", "--set", "channel.delay=1"],
+     "--set: channel.delay: 1 s is 1e+100 samples at sample_rate 1e+100, more than 4294967296"),
+    (None, ["run", "paper", "--set", "sample_rate=1e100", "--set", "duration=1e-99", "--set",
+      "environment.segments=[{start=0.0, stiffness=1.0}]", "--set", "channel.forward.jitter=1"],
+     "--set: channel.forward.jitter: 1 s is 1e+100 samples"),
+    (None, ["sweep", "paper", "--grid", "channel.delay=0,1e308"],
+     "--grid: channel.delay: Input should be less than or equal to 3600"),
+    (None, ["design", "paper", "--set", "channel.delay=1e308"],
+     "--set: channel.delay: Input should"),
+    (None, ["design", "paper", "--model", "sampled", "--set", "channel.delay=1e308"],
+     "--set: channel.delay: Input should"),
+    (None, ["design", "paper", "--model", "sampled", "--ke-max", "1e308"],
+     "--ke-max: must be a finite stiffness > 0, at most 1e+12 N/m (got 1e+308)"),
+    (None, ["design", "paper", "--ke-max", "1e308"], "--ke-max: must be a finite stiffness > 0"),
+    # identify: the register cap of `design --model sampled` (2 s: 4000 registers)
+    (None, ["identify", "paper", "--set", "channel.delay=2"],
+     "scenario 'paper': channel.delay: delays of 2000 (forward) and 2000 (backward) samples put "
+     "4000 packet registers"),
+    (None, ["identify", "paper", "--set", "channel.delay=5"], "put 10000 packet registers"),
+    (None, ["identify", "paper", "--set", "channel.backward.delay=0.5"],
+     "channel.backward.delay: delays of 0 (forward) and 500 (backward) samples"),
+    # identify: a chain that leaves the wall cannot give h12, h22 (was a RuntimeError)
+    (None, ["identify", "paper", "--set", "controller.force_scale=5"],
+     "scenario 'paper': identify: the slave left the wall of 2000 N/m at 1 Hz"),
+    (None, ["identify", "paper", "--set", "sample_rate=100"],
+     "identify: the slave left the wall of 2000 N/m at 1 Hz in the contact experiment"),
+    # Options click parses: one line too, not a usage box.
+    (None, ["loopback", "paper", "--duration", "abc"],
+     "--duration: Input should be a valid number"),
+    (None, ["run", "paper", "--duration", "abc"], "No such option: --duration"),
+    (None, ["design", "paper", "--ke-max", "abc"], "--ke-max: Input should be a valid number"),
+    (None, ["identify", "paper", "--wall", "x"], "--wall: Input should be a valid number"),
+    (None, ["runn", "paper"], "No such command 'runn'. Did you mean 'run'?"),
+    # An echoed value is cut: 20,000 rows are not repeated in the message.
+    (('type = "position-force"', 'type = "gain-matrix"\ngains = '
+      f"[{', '.join(['[0, 0, 0, 0, 0, 0]'] * 20_000)}]"), ["run"],
+     "controller.gains: must be two rows of six numbers (got 20000 rows of [6, 6, 6"),
 ]
 
 
@@ -270,6 +323,7 @@ def test_bad_input(tmp_path, monkeypatch, deadline, edit, args, words):
     if edit is not None:
         assert str(path) in lines[0]  # names the file
     assert "Traceback" not in result.output
+    assert len(lines[0]) < len(str(path)) + 600  # echoed values are cut
     assert not out.exists()  # nothing written
 
 
