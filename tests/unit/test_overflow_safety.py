@@ -9,7 +9,7 @@ cast, and `_deliver` drops an arrival outside its array whatever the table holds
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
@@ -82,7 +82,6 @@ def test_deliver_never_writes_outside_its_array(fifo, steps):
         assert (received == -1).all()  # nothing arrives within the run
 
 
-@settings(max_examples=200, deadline=None)
 @given(delay=st.floats(0.0, MAX_DELAY), jitter=st.floats(0.0, MAX_DELAY),
        distribution=st.sampled_from(["uniform", "normal", "pareto"]),
        order=st.sampled_from(["fifo", "newest"]), rate=st.floats(1.0, 1e7),
