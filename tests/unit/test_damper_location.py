@@ -10,7 +10,8 @@ PRESETS = ["standard", "extended", "extended-conservative"]
 
 
 def _roots(a):
-    # A free mass under a held damper d from a backward difference, a = d T / M (tdpc.py):
+    # A free mass under a held damper d from a backward difference, a = d T / M
+    # (`telepass.config.presets.sampled_damping_limit`):
     # z^2 - (1 - a/2) z + a/2 = 0.
     return np.roots([1.0, -(1.0 - a / 2.0), a / 2.0])
 
