@@ -8,12 +8,24 @@ import sys
 import types
 
 from telepass._version import __version__
-from telepass.api import design, load_scenario, simulate, sweep
+from telepass.api import (
+    complementarity,
+    design,
+    identify,
+    load_scenario,
+    simulate,
+    sweep,
+    two_port,
+)
 from telepass.errors import ScenarioError
 
-__all__ = ["Result", "Scenario", "ScenarioError", "__version__", "design", "load_scenario",
-           "simulate", "sweep"]
-_LAZY = {"Result": "telepass.sim.result", "Scenario": "telepass.config.schema"}
+__all__ = ["ComplementarityReport", "DesignReport", "IdentifyReport", "Result", "Scenario",
+           "ScenarioError", "TwoPort", "__version__", "complementarity", "design", "identify",
+           "load_scenario", "simulate", "sweep", "two_port"]
+_LAZY = {"Result": "telepass.sim.result", "Scenario": "telepass.config.schema",
+         "DesignReport": "telepass.analysis.reports", "IdentifyReport": "telepass.analysis.reports",
+         "TwoPort": "telepass.analysis.frequency_response",
+         "ComplementarityReport": "telepass.studies.complementarity_report"}
 
 
 def __getattr__(name: str):

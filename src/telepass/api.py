@@ -1,4 +1,5 @@
-"""The Python API (`telepass.load_scenario`, `simulate`, `sweep`, `design`): arguments checked
+"""The Python API (`telepass.load_scenario`, `simulate`, `sweep`, `design`, `two_port`,
+`identify`, `complementarity`): arguments checked
 and errors worded for Python, then the library called.
 
 A wrong type is a `TypeError` naming the parameter; a wrong value a `ScenarioError` whose
@@ -23,8 +24,11 @@ from telepass.errors import ScenarioError
 if TYPE_CHECKING:
     import xarray as xr
 
+    from telepass.analysis.frequency_response import TwoPort
+    from telepass.analysis.reports import DesignReport, IdentifyReport
     from telepass.config.schema import Scenario
     from telepass.sim.result import Result
+    from telepass.studies.complementarity_report import ComplementarityReport
     from telepass.studies.sweep.executors import DaskExecutor, LocalExecutor
 
 _OPTION = re.compile(r"--([a-z][a-z-]*)")
@@ -105,24 +109,130 @@ def sweep(scenario: Scenario | str | os.PathLike[str], grid: Mapping[str, Any],
 
 def design(scenario: Scenario | str | os.PathLike[str], ke_max: float | None = None,
            overrides: Mapping[str, Any] | list[str] | str | None = None,
-           model: str = "continuous", be_max: float = 0.0) -> dict[str, Any]:
-    """The frequency-domain design of `scenario` (Section III-A and the further criteria), the
-    `telepass design --json` payload without the provenance fields. `ke_max` (N/m, > 0) bounds
-    the springs of Bounded Environment Passivity; default: the stiffest segment; `be_max`
-    (Ns/m, >= 0) its dampers. `model`: `continuous` (the paper's) or `sampled` (the two-port as
-    the kernel runs it)."""
-    from telepass.analysis.design import design_report
-    from telepass.config.loading import load_scenario
+           model: str = "continuous", be_max: float = 0.0) -> DesignReport:
+    """The frequency-domain design of `scenario` (Section III-A and the further criteria): a
+    `DesignReport` whose `to_dict()` is the `telepass design --json` payload without the
+    provenance fields. `ke_max` (N/m, > 0) bounds the springs of Bounded Environment
+    Passivity; default: the stiffest segment; `be_max` (Ns/m, >= 0) its dampers. `model`:
+    `continuous` (the paper's) or `sampled` (the two-port as the kernel runs it)."""
+    from telepass.analysis.reports import DesignReport
 
     scenario = _scenario_argument(scenario)
     if ke_max is not None and (isinstance(ke_max, bool) or not isinstance(ke_max, int | float)):
         raise TypeError(f"ke_max must be a number or None, not {type(ke_max).__name__}")
-    if isinstance(be_max, bool) or not isinstance(be_max, int | float):
-        raise TypeError(f"be_max must be a number, not {type(be_max).__name__}")
+    _number("be_max", be_max)
     with _api_errors():
-        sc = load_scenario(scenario, _overrides_argument(overrides), "overrides")
-        return design_report(sc, None if ke_max is None else float(ke_max), model,
-                             be_max=float(be_max))
+        sc = _load(scenario, overrides)
+        return DesignReport.of(sc, None if ke_max is None else float(ke_max), model,
+                               be_max=float(be_max))
+
+
+def two_port(scenario: Scenario | str | os.PathLike[str], model: str = "continuous",
+             frequencies: Any = None,
+             overrides: Mapping[str, Any] | list[str] | str | None = None) -> TwoPort:
+    """The hybrid matrix of the scenario's chain in the `continuous` (the paper's) or
+    `sampled` model (the kernel's, up to Nyquist) at `frequencies` (Hz; default: the grid
+    the criteria search, three decades either side of the chain's rates), as a `TwoPort`."""
+    from telepass.analysis.design import check_model
+    from telepass.analysis.domain import check_analysable
+    from telepass.analysis.frequency_response import TwoPort
+    from telepass.analysis.twoport import Chain
+
+    scenario = _scenario_argument(scenario)
+    if not isinstance(model, str):
+        raise TypeError(f"model must be a model name (a str), not {type(model).__name__}")
+    f = None if frequencies is None else _frequencies(frequencies)
+    with _api_errors():
+        sc = _load(scenario, overrides)
+        check_model(model)
+        check_analysable(sc, model)
+        if f is not None and model == "sampled" and f.max() > sc.sample_rate / 2:
+            raise ScenarioError("frequencies", None, f"the sampled model holds up to Nyquist, "
+                                f"{sc.sample_rate / 2:g} Hz (got {f.max():g} Hz)")
+        return TwoPort.of(Chain.from_scenario(sc, model), f, f"{sc.name} ({model} model)")
+
+
+def identify(scenario: Scenario | str | os.PathLike[str], frequencies: Any = None,
+             wall: float = 2000.0, tdpc: str = "none",
+             overrides: Mapping[str, Any] | list[str] | str | None = None) -> IdentifyReport:
+    """The hybrid matrix measured on the simulated chain (first harmonics of two
+    experiments per frequency, `telepass identify`) at `frequencies` (Hz; default: 12 from 1
+    to 200 Hz), with the contact experiment on a `wall` (N/m) and the TDPC preset `tdpc`:
+    an `IdentifyReport` holding the measured `TwoPort`, both models' and their errors."""
+    from telepass.analysis.identify import DEFAULT_FREQUENCIES, check_experiment
+    from telepass.analysis.identify import identify as measure
+
+    scenario = _scenario_argument(scenario)
+    f = DEFAULT_FREQUENCIES if frequencies is None else _frequencies(frequencies)
+    _number("wall", wall)
+    if not isinstance(tdpc, str):
+        raise TypeError(f"tdpc must be a TDPC preset name (a str), not {type(tdpc).__name__}")
+    with _api_errors():
+        check_experiment(tdpc, float(wall))
+        sc = _load(scenario, overrides)
+        return measure(sc, f, float(wall), tdpc)
+
+
+def complementarity(scenario: Scenario | str | os.PathLike[str], ke: Any = None,
+                    mu_lambda: Any = None, fraction: float = 0.01,
+                    executor: LocalExecutor | DaskExecutor | None = None,
+                    progress: Callable[[int, int], None] | None = None,
+                    model: str = "continuous",
+                    overrides: Mapping[str, Any] | list[str] | str | None = None
+                    ) -> ComplementarityReport:
+    """The complementarity map of `scenario` (`telepass complementarity`): the chain without
+    TDPC over wall stiffnesses `ke` (N/m) and loop gains `mu_lambda` against the FD bounds,
+    and what the `standard` and `extended` TDPC cost along `ke`. `ke`, `mu_lambda`: lists of
+    numbers or spec strings (`"100:10000:40log"`); defaults as the command's. A
+    `ComplementarityReport` (`to_dict()`: complementarity.json without provenance)."""
+    from telepass.studies.complementarity_report import ComplementarityReport
+    from telepass.studies.sweep.executors import DaskExecutor, LocalExecutor
+
+    scenario = _scenario_argument(scenario)
+    for name, value in (("ke", ke), ("mu_lambda", mu_lambda)):
+        if value is not None and (isinstance(value, bytes | Mapping) or not _iterable(value)):
+            raise TypeError(f"{name} must be a list of numbers, a spec string or None, not "
+                            f"{type(value).__name__}")
+    _number("fraction", fraction)
+    if executor is not None and not isinstance(executor, LocalExecutor | DaskExecutor):
+        raise TypeError(f"executor must be a LocalExecutor, a DaskExecutor or None, not "
+                        f"{type(executor).__name__}")
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be a callable (done, total) or None, not "
+                        f"{type(progress).__name__}")
+    with _api_errors():
+        sc = _load(scenario, overrides)
+        return ComplementarityReport.of(
+            sc, ke if ke is None or isinstance(ke, str) else list(ke),
+            mu_lambda if mu_lambda is None or isinstance(mu_lambda, str) else list(mu_lambda),
+            float(fraction), executor, progress, model)
+
+
+def _load(scenario: Any, overrides: Any) -> Scenario:
+    from telepass.config.loading import load_scenario
+
+    return load_scenario(scenario, _overrides_argument(overrides), "overrides")
+
+
+def _number(parameter: str, value: Any) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise TypeError(f"{parameter} must be a number, not {type(value).__name__}")
+
+
+def _frequencies(value: Any):
+    """Frequencies (Hz) as a 1-D float array: finite and > 0."""
+    import numpy as np
+
+    if isinstance(value, str | bytes | Mapping) or not _iterable(value):
+        raise TypeError(f"frequencies must be a list of numbers (Hz) or None, not "
+                        f"{type(value).__name__}")
+    try:
+        f = np.asarray(list(value), dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError("frequencies must hold numbers (Hz)") from None
+    if f.ndim != 1 or not f.size or not np.all(np.isfinite(f) & (f > 0)):
+        raise ScenarioError("frequencies", None, "must be one or more finite frequencies > 0 Hz")
+    return f
 
 
 def _scenario_argument(value: Any) -> Any:

@@ -104,13 +104,16 @@ def raisbeck(chain: Chain, refine: bool = True) -> Verdict:
 
     Margin: the smallest eigenvalue of the Hermitian part of h over frequency.
     """
-    def fun(log_w):
-        h = hybrid(chain, 10.0 ** log_w)
-        herm = 0.5 * (h + np.conj(np.swapaxes(h, 1, 2)))
-        return np.linalg.eigvalsh(herm)[:, 0]
-
-    margin, x = refined_minimum(fun, np.log10(omega_grid(chain)), refine)
+    margin, x = refined_minimum(lambda log_w: raisbeck_margin(hybrid(chain, 10.0 ** log_w)),
+                                np.log10(omega_grid(chain)), refine)
     return Verdict(margin >= 0.0 and rhp_poles(chain).size == 0, margin, 10.0**x)
+
+
+def raisbeck_margin(h: np.ndarray) -> np.ndarray:
+    """Per frequency, the smallest eigenvalue of the Hermitian part (h + h^H) / 2 of h
+    (n, 2, 2): Raisbeck's condition on the imaginary axis is that it is >= 0."""
+    herm = 0.5 * (h + np.conj(np.swapaxes(h, 1, 2)))
+    return np.linalg.eigvalsh(herm)[:, 0]
 
 
 def llewellyn_eta(h: np.ndarray) -> np.ndarray:

@@ -16,14 +16,17 @@ fundamental, which is what the frequency-domain models describe.
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
+from telepass.analysis.frequency_response import TwoPort
+from telepass.analysis.reports import IdentifyReport
 from telepass.analysis.sampled_poles import closed_loop_poles
-from telepass.analysis.twoport import MODELS, Chain, channel_report, hybrid
+from telepass.analysis.twoport import MODELS, Chain, channel_report
 from telepass.config.loading import load_scenario
+from telepass.config.presets import PRESETS
 from telepass.config.schema import Scenario
+from telepass.errors import ScenarioError
 from telepass.sim.simulate import simulate
 
 GRIP_STIFFNESS, GRIP_DAMPING = 1000.0, 20.0  # N/m, Ns/m: the driving grip
@@ -35,6 +38,14 @@ MAX_SETTLE = 30.0  # s
 MIN_WINDOW, MIN_PERIODS = 0.5, 5  # s and periods in the analysis window
 COMPARE_HZ = 50.0  # max_relative_error is taken up to this frequency
 DEFAULT_FREQUENCIES = tuple(float(f) for f in np.geomspace(1.0, 200.0, 12))
+
+
+def check_experiment(tdpc: str, wall: float) -> None:
+    """Refuse (ScenarioError) an unknown TDPC preset or a wall outside (0, 1e7) N/m."""
+    if tdpc not in PRESETS:
+        raise ScenarioError("--tdpc", None, f"unknown preset {tdpc!r}")
+    if not (wall > 0 and wall < 1e7):
+        raise ScenarioError("--wall", None, f"must be a stiffness in (0, 1e7) N/m (got {wall})")
 
 
 def phasor(t: np.ndarray, x: np.ndarray, f: float) -> complex:
@@ -94,39 +105,12 @@ def measured_hybrid(scenario: Scenario, frequencies, wall: float = 2000.0,
     return h
 
 
-def relative_errors(measured: np.ndarray, model: np.ndarray) -> np.ndarray:
-    """Per frequency, the largest |h_meas - h_model| / |h_model| over the four entries."""
-    err = np.abs(measured - model) / np.abs(model)
-    return err.reshape(len(err), -1).max(axis=1)
-
-
 def identify(scenario: Scenario, frequencies=DEFAULT_FREQUENCIES, wall: float = 2000.0,
-             tdpc: str = "none") -> dict[str, Any]:
-    """The `telepass identify --json` answer (without provenance)."""
+             tdpc: str = "none") -> IdentifyReport:
+    """The `telepass identify` answer: h measured at `frequencies` (Hz) and both models there."""
     f = np.asarray(frequencies, dtype=float)
-    h = measured_hybrid(scenario, f, wall, tdpc)
-    below = f <= COMPARE_HZ
-    report: dict[str, Any] = {"tdpc": tdpc, "wall_stiffness": wall,
-                              "channel": channel_report(scenario,
-                                                        Chain.from_scenario(scenario, "sampled")),
-                              "frequencies": f.tolist(), "compare_up_to_hz": COMPARE_HZ,
-                              "measured": _entries(h), "models": {}}
-    for model in MODELS:
-        hm = hybrid(Chain.from_scenario(scenario, model), 2 * np.pi * f)
-        err = relative_errors(h, hm)
-        report["models"][model] = {
-            "relative_error": err.tolist(),
-            "max_relative_error": float(err[below].max()) if below.any() else None}
-    return report
-
-
-def _entries(h: np.ndarray) -> dict[str, dict[str, list[float]]]:
-    return {f"h{i + 1}{j + 1}": {"re": h[:, i, j].real.tolist(), "im": h[:, i, j].imag.tolist()}
-            for i in range(2) for j in range(2)}
-
-
-def measured_array(report: dict) -> np.ndarray:
-    """The measured h of a report, back as an (n, 2, 2) array."""
-    m = report["measured"]
-    return np.array([[np.array(m[f"h{i}{j}"]["re"]) + 1j * np.array(m[f"h{i}{j}"]["im"])
-                      for j in (1, 2)] for i in (1, 2)]).transpose(2, 0, 1)
+    measured = TwoPort(f, measured_hybrid(scenario, f, wall, tdpc), "measured (kernel)")
+    models = {m: TwoPort.of(Chain.from_scenario(scenario, m), f) for m in MODELS}
+    return IdentifyReport(scenario, tdpc, wall,
+                          channel_report(scenario, Chain.from_scenario(scenario, "sampled")),
+                          COMPARE_HZ, measured, models)

@@ -50,9 +50,7 @@ def complementarity(
     from telepass.io.jsontext import to_json
     from telepass.io.outputs import OutputDir
     from telepass.io.provenance import describe
-    from telepass.plotting.complementarity import plot_energy, plot_map
-    from telepass.studies.complementarity import complementarity as run_map
-    from telepass.studies.complementarity import summary_markdown
+    from telepass.studies.complementarity_report import ComplementarityReport
     from telepass.studies.sweep.executors import make_executor
 
     directory = out
@@ -65,17 +63,18 @@ def complementarity(
              *(f"complementarity-{kind}.{ext}" for kind in ("energy", "map") for ext in formats)])
         executor = make_executor(workers, scheduler)
         with executor, progress_bar(f"complementarity {sc.name}") as progress:
-            report = run_map(sc, ke, mu_lambda, fraction, executor, progress, model)
+            report = ComplementarityReport.of(sc, ke, mu_lambda, fraction, executor, progress,
+                                              model)
     except ScenarioError as exc:
         raise fail(str(exc), 2) from None
     except KeyboardInterrupt:
         raise fail("interrupted", 130) from None
-    text = to_json(describe(report, sc, set_, command_line(ctx)))
-    summary = summary_markdown(report)
+    text = to_json(describe(report.to_dict(), sc, set_, command_line(ctx)))
+    summary = report.summary()
     try:
         for ext in formats:
-            for kind, plot in (("energy", plot_energy), ("map", plot_map)):
-                target.write(f"complementarity-{kind}.{ext}", lambda p, plot=plot: plot(report, p))
+            for kind, plot in (("energy", report.plot_energy), ("map", report.plot)):
+                target.write(f"complementarity-{kind}.{ext}", plot)
         target.write_text("summary.md", summary)
         target.write_text("complementarity.json", text)
         target.finish()

@@ -37,7 +37,7 @@ def design(
     model: ModelOption = "continuous",
 ) -> None:
     """Frequency-domain design: two-port passivity, absolute stability, bounded environment."""
-    from telepass.analysis.design import design_report
+    from telepass.analysis.reports import DesignReport
     from telepass.config.loading import load_scenario
     from telepass.io.jsontext import to_json
     from telepass.io.outputs import OutputDir
@@ -55,7 +55,7 @@ def design(
 
             drawing = Drawing(["telepass.plotting.design"])  # while the report is computed
         with closed_on_error(drawing):
-            report = design_report(sc, ke_max, model)
+            report = DesignReport.of(sc, ke_max, model).to_dict()
     except ScenarioError as exc:
         raise fail(str(exc), 2) from None
     if target is not None:

@@ -26,10 +26,9 @@ def identify_command(
         "--format", help="Figure format: png (default), svg or pdf (repeatable).")] = None,
 ) -> None:
     """Measure h from the simulated chain (first harmonics, two experiments); compare models."""
-    from telepass.analysis.identify import COMPARE_HZ, identify
+    from telepass.analysis.identify import check_experiment, identify
     from telepass.cli.common import command_line, fail, figure_formats, new_console, write_failed
     from telepass.config.loading import load_scenario
-    from telepass.config.presets import PRESETS
     from telepass.errors import ScenarioError
     from telepass.io.jsontext import to_json
     from telepass.io.outputs import OutputDir
@@ -37,24 +36,19 @@ def identify_command(
 
     try:
         formats = figure_formats(fmt)
-        if tdpc not in PRESETS:
-            raise ScenarioError("--tdpc", None, f"unknown preset {tdpc!r}")
-        if not (wall > 0 and wall < 1e7):
-            raise ScenarioError("--wall", None, f"must be a stiffness in (0, 1e7) N/m (got {wall})")
+        check_experiment(tdpc, wall)
         sc = load_scenario(scenario, set_ or [])
         names = ["identify.json", *(f"identify-bode.{ext}" for ext in formats)]
         target = OutputDir(out, "identify").claim(names) if out is not None else None
         report = identify(sc, wall=wall, tdpc=tdpc)
     except ScenarioError as exc:
         raise fail(str(exc), 2) from None
-    text = to_json(describe(report, sc, set_, command_line(ctx)))
+    text = to_json(describe(report.to_dict(), sc, set_, command_line(ctx)))
     if target is not None:
-        from telepass.plotting.design import plot_identify
-
         try:
             target.write_text("identify.json", text)
             for ext in formats:
-                target.write(f"identify-bode.{ext}", lambda p: plot_identify(sc, report, p))
+                target.write(f"identify-bode.{ext}", report.plot)
             target.finish()
         except OSError as exc:
             raise write_failed(out, exc) from None
@@ -62,7 +56,7 @@ def identify_command(
         sys.stdout.write(text)
         return
     lines = [f"telepass identify: {sc.name}   (TDPC {tdpc}, wall {wall:g} N/m)"]
-    for model, r in report["models"].items():
-        lines.append(f"  {model:<10} max relative error up to {COMPARE_HZ:g} Hz: "
-                     f"{100 * r['max_relative_error']:.2f} %")
+    for model, e in report.errors.items():
+        lines.append(f"  {model:<10} max relative error up to {report.compare_up_to_hz:g} Hz: "
+                     f"{100 * e.max_relative_error:.2f} %")
     new_console().print("\n".join(lines), highlight=False, markup=False)

@@ -86,16 +86,19 @@ def _edges(values: np.ndarray) -> np.ndarray:
     return 10 ** np.concatenate([[logs[0] - step / 2], mid, [logs[-1] + step / 2]])
 
 
-def plot_map(report: dict[str, Any], path: str | Path | None = None):
-    """No-TDPC stability over (K_e, mu*lam) with the BEP bound (eq. 6) and AS line (eq. 5)."""
+def plot_map(report: dict[str, Any], path: str | Path | None = None, *, ax=None):
+    """No-TDPC stability over (K_e, mu*lam) with the BEP bound (eq. 6) and AS line (eq. 5).
+    `ax`: draw into this Axes of your own figure (legend inside, title on the axes); without,
+    a new figure (no pyplot)."""
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
     m = report["map"]
     kes, mls = np.array(m["ke"]), np.array(m["mu_lambda"])
     classes = np.array([[_CLASS[v] for v in row] for row in m["verdicts"]], dtype=float)
-    fig = new_figure((10, 5.5))
-    ax = fig.subplots()
+    own = ax is None
+    fig = new_figure((10, 5.5)) if own else ax.figure
+    ax = fig.subplots() if own else ax
     ax.pcolormesh(_edges(kes), _edges(mls), classes,
                   cmap=ListedColormap([color for color, _ in _CLASS_STYLE]),
                   vmin=-0.5, vmax=len(_CLASS_STYLE) - 0.5, shading="flat")
@@ -117,12 +120,17 @@ def plot_map(report: dict[str, Any], path: str | Path | None = None):
     present = {_CLASS[v] for row in m["verdicts"] for v in row}
     handles += [Patch(color=color, label=f"no TDPC: {label}")
                 for i, (color, label) in enumerate(_CLASS_STYLE) if i in present]
-    _legend(ax, handles=handles)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("wall stiffness $K_e$ [N/m]")
     ax.set_ylabel("mu*lam [-]")
-    _title(fig, f"{report['scenario']}: contact stability without TDPC against the FD bounds"
-           f" ({report['model']} model)"
-           + (f" ({len(m['violations'])} VIOLATIONS)" if m["violations"] else ""))
+    text = (f"{report['scenario']}: contact stability without TDPC against the FD bounds"
+            f" ({report['model']} model)"
+            + (f" ({len(m['violations'])} VIOLATIONS)" if m["violations"] else ""))
+    if own:
+        _legend(ax, handles=handles)
+        _title(fig, text)
+    else:
+        ax.legend(handles=handles, fontsize=8)
+        ax.set_title(text, fontsize=9)
     return _save(fig, path)

@@ -17,11 +17,13 @@ from telepass.plotting.style import title as _title
 
 
 def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = None,
-                   n: int | None = None):
-    """mu*lam bound against K_e_max (BEP), the AS line and the scenario's mu*lam (Fig. 1).
+                   n: int | None = None, *, ax=None):
+    """mu*lam bound against K_e_max (BEP), the AS line and the scenario's mu*lam (Fig. 1), of
+    a `design --json` answer (`report`).
 
     `n` stiffnesses, log-spaced over K_e_max / 50 .. 50 K_e_max (default: 400 with the closed
-    form, 24 numeric searches otherwise).
+    form, 24 numeric searches otherwise). `ax`: draw into this Axes of your own figure (legend
+    inside, title on the axes); without, a new figure (no pyplot).
     """
     model = report.get("model", "continuous")
     closed = has_closed_form(scenario)
@@ -29,8 +31,9 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
     ks = np.geomspace(ke_max / 50, ke_max * 50, n or (400 if closed else 24))
     bounds = bep_limit_curve(scenario, ks)
     ml = report["mu_lambda"]
-    fig = new_figure((9.5, 4.5))
-    ax = fig.subplots()
+    own = ax is None
+    fig = new_figure((9.5, 4.5)) if own else ax.figure
+    ax = fig.subplots() if own else ax
     guaranteed = report["bounded_environment"]["guaranteed_ke_max"]
     edge = ks[-1] if guaranteed is None else min(max(guaranteed, ks[0]), ks[-1])
     ax.axvspan(ks[0], edge, color="C2", alpha=0.12,
@@ -56,9 +59,13 @@ def plot_bound_map(scenario: Scenario, report: dict, path: str | Path | None = N
     ax.set_xlim(ks[0], ks[-1])
     ax.set_xlabel("maximum environment stiffness $K_e^{max}$ [N/m]")
     ax.set_ylabel("largest passive mu*lam [-]")
-    _title(fig, f"{scenario.name} ({model} model): mu*lam bound against environment stiffness"
-           " (Fig. 1)")
-    _legend(ax)
+    text = f"{scenario.name} ({model} model): mu*lam bound against environment stiffness"
+    if own:
+        _title(fig, text + " (Fig. 1)")
+        _legend(ax)
+    else:
+        ax.set_title(text, fontsize=9)
+        ax.legend(fontsize=8)
     ax.grid(alpha=0.3, which="both")
     return _save(fig, path)
 
@@ -129,13 +136,12 @@ def plot_transparency(scenario: Scenario, ke: float, path: str | Path | None = N
     return _save(fig, path)
 
 
-def plot_identify(scenario: Scenario, report: dict, path: str | Path | None = None):
-    """Bode plot of the four measured hybrid entries against both models."""
-    from telepass.analysis.identify import measured_array
-
-    f = np.array(report["frequencies"])
+def plot_identify(scenario: Scenario, report, path: str | Path | None = None):
+    """Bode plot of the four measured hybrid entries of `report` (an
+    `telepass.analysis.reports.IdentifyReport`) against both models."""
+    f = report.frequencies
     fine = np.geomspace(f[0], f[-1], 400)
-    h = measured_array(report)
+    h = report.measured.h
     fig = new_figure((13, 5.5))
     axes = fig.subplots(2, 4, sharex=True)
     models = {m: hybrid(Chain.from_scenario(scenario, m), 2 * np.pi * fine)
@@ -159,8 +165,8 @@ def plot_identify(scenario: Scenario, report: dict, path: str | Path | None = No
     axes[0, 0].set_ylabel("magnitude")
     axes[1, 0].set_ylabel("phase [deg]")
     _legend(axes[0, 3])
-    errs = ", ".join(f"{m} {100 * r['max_relative_error']:.2f} %"
-                     for m, r in report["models"].items())
+    errs = ", ".join(f"{m} {100 * e.max_relative_error:.2f} %"
+                     for m, e in report.errors.items())
     _title(fig, f"{scenario.name}: hybrid matrix measured on the simulated chain (TDPC "
-           f"{report['tdpc']}); max error up to {report['compare_up_to_hz']:g} Hz: {errs}")
+           f"{report.tdpc}); max error up to {report.compare_up_to_hz:g} Hz: {errs}")
     return _save(fig, path)
