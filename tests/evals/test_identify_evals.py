@@ -6,8 +6,8 @@ from telepass.analysis.identify import identify
 
 def test_sampled_model_matches_the_kernel_below_50_hz():
     r = identify(telepass.load_scenario("paper"))
-    sampled = r["models"]["sampled"]["max_relative_error"]
-    continuous = r["models"]["continuous"]["max_relative_error"]
+    sampled = r.errors["sampled"].max_relative_error
+    continuous = r.errors["continuous"].max_relative_error
     assert sampled < 0.02  # within 2 % up to 50 Hz at 1 kHz (measured: 0.44 %)
     assert sampled < continuous / 5  # and much closer than the paper's model (18.7 %)
 
@@ -16,9 +16,8 @@ def test_position_position_too():
     sc = telepass.load_scenario("paper", {"controller.type": "position-position",
                                           "controller.force_scale": 0.1})
     r = identify(sc, frequencies=[1.0, 5.0, 20.0, 45.0])
-    assert r["models"]["sampled"]["max_relative_error"] < 0.02
-    assert (r["models"]["sampled"]["max_relative_error"]
-            < r["models"]["continuous"]["max_relative_error"])
+    assert r.errors["sampled"].max_relative_error < 0.02
+    assert r.errors["sampled"].max_relative_error < r.errors["continuous"].max_relative_error
 
 
 def test_sampled_model_with_the_channel_delays_matches_a_delayed_kernel():
@@ -28,25 +27,21 @@ def test_sampled_model_with_the_channel_delays_matches_a_delayed_kernel():
     # (measured: 0.44 %), the same model without the delay term is off by 196 %, swapped 200 %.
     import dataclasses
 
-    import numpy as np
-
-    from telepass.analysis.identify import measured_array, relative_errors
-    from telepass.analysis.twoport import Chain, hybrid
+    from telepass.analysis.frequency_response import TwoPort
+    from telepass.analysis.twoport import Chain
 
     sc = telepass.load_scenario("paper", {"channel.forward.delay": 0.005,
                                           "channel.backward.delay": 0.015})
     r = identify(sc)
-    assert r["channel"]["forward"]["modelled_samples"] == 5
-    assert r["channel"]["backward"]["modelled_samples"] == 15
-    sampled = r["models"]["sampled"]["max_relative_error"]
+    assert r.channel["forward"]["modelled_samples"] == 5
+    assert r.channel["backward"]["modelled_samples"] == 15
+    sampled = r.errors["sampled"].max_relative_error
     assert sampled < 0.02
-    f = np.array(r["frequencies"])
-    below = f <= r["compare_up_to_hz"]
-    h = measured_array(r)
+    below = r.frequencies <= r.compare_up_to_hz
     chain = Chain.from_scenario(sc, "sampled")
     for other in (dataclasses.replace(chain, tau_f=0.0, tau_b=0.0),
                   dataclasses.replace(chain, tau_f=chain.tau_b, tau_b=chain.tau_f)):
-        err = relative_errors(h, hybrid(other, 2 * np.pi * f))[below].max()
+        err = r.measured.relative_error(TwoPort.of(other, r.frequencies))[below].max()
         assert sampled < err / 10
 
 

@@ -85,18 +85,19 @@ def test_overrides_may_be_a_mapping_or_a_list_everywhere():
                                                 "environment.segments.1.start": 0.25}
     assert telepass.design("paper", overrides=proxy) == telepass.design("paper",
                                                                         overrides=as_list)
+    assert telepass.design("paper", overrides=proxy).scenario.controller.kp == 3000.0
 
 
 def test_design_is_exported_and_takes_names_or_scenarios():
     paper = telepass.load_scenario("paper")
     report = telepass.design("paper")
-    assert report == design_report(paper) == telepass.design(paper)
-    assert report["bounded_environment"]["ke_max"] == 2000.0  # the stiffest segment
+    assert report.to_dict() == design_report(paper) and report == telepass.design(paper)
+    assert report.bounded_environment["ke_max"] == 2000.0  # the stiffest segment
     at_500 = telepass.design(paper, ke_max=500)
-    assert at_500["bounded_environment"]["passive"] is True
+    assert at_500.bounded_environment["passive"] is True
     damped = telepass.design(paper, ke_max=500, be_max=5)
-    assert damped["bounded_environment"] == design_report(paper, 500.0, be_max=5.0)[
-        "bounded_environment"] and damped["bounded_environment"]["be_max"] == 5.0
+    assert damped.bounded_environment == design_report(paper, 500.0, be_max=5.0)[
+        "bounded_environment"] and damped.bounded_environment["be_max"] == 5.0
     with pytest.raises(telepass.ScenarioError, match="no wall to design for.*give ke_max"):
         telepass.design("free-space")  # the error names the API's parameter, not --ke-max
 

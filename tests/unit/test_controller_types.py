@@ -311,20 +311,18 @@ USER_TYPES = {
 
 @pytest.mark.parametrize("name", list(USER_TYPES))
 def test_every_type_runs_the_presets_design_sweep_and_complementarity(name, tmp_path):
-    from telepass.studies.complementarity import complementarity
-
     sc = telepass.load_scenario("paper", {**SHORT, **USER_TYPES[name]})
     for preset in ("none", "standard", "extended-full", "extended", "extended-conservative"):
         assert not telepass.simulate(sc, preset).diverged, preset
     for model in ("continuous", "sampled"):
         report = telepass.design(sc, model=model)
-        assert report["model"] == model and report["sampled_passivity"]
+        assert report.model == model and report.sampled_passivity
     ds = telepass.sweep(sc, {"environment.segments.0.stiffness": [450.0, 900.0]},
                         tdpc=["none", "extended"])
     assert ds.sizes["tdpc"] == 2
-    out = complementarity(sc, ke=[450.0, 2000.0], mu_lambda=[0.375])
-    assert out["mu_lambda"] == pytest.approx(0.375)
-    assert len(out["per_ke"]) == 2
+    out = telepass.complementarity(sc, ke=[450.0, 2000.0], mu_lambda=[0.375])
+    assert out.mu_lambda == pytest.approx(0.375)
+    assert len(out.per_ke) == 2
 
 
 def _flat(d, prefix=""):

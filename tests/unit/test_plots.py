@@ -57,8 +57,7 @@ def _report(rebounds=(0, 1, 3)):
 
 
 def _design(scenario):
-    return {"mu_lambda": 0.375, "absolute_stability": {"mu_lambda_max": 0.1268},
-            "bounded_environment": {"ke_max": 2000.0, "guaranteed_ke_max": 505.7}}
+    return telepass.design(scenario).to_dict()
 
 
 def test_run_without_tdpc_draws_no_balance_and_no_damper(runs):

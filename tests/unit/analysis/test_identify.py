@@ -7,13 +7,7 @@ import pytest
 from typer.testing import CliRunner
 
 import telepass
-from telepass.analysis.identify import (
-    identify,
-    measured_array,
-    measured_hybrid,
-    phasor,
-    settle_time,
-)
+from telepass.analysis.identify import measured_hybrid, phasor, settle_time
 from telepass.cli.main import app
 
 PAPER = telepass.load_scenario("paper")
@@ -37,8 +31,9 @@ def test_cli_writes_the_report_and_the_figure(tmp_path):
     res = CliRunner().invoke(app, ["identify", "--out", str(tmp_path), "--json"])
     assert res.exit_code == 0, res.output
     r = json.loads((tmp_path / "identify.json").read_text())
+    assert r == json.loads(res.stdout)
     assert r["tdpc"] == "none" and len(r["frequencies"]) == 12
-    assert measured_array(r).shape == (12, 2, 2)
+    assert {len(r["measured"][e]["re"]) for e in ("h11", "h12", "h21", "h22")} == {12}
     assert (tmp_path / "identify-bode.png").read_bytes()[:4] == b"\x89PNG"
 
 
@@ -49,11 +44,31 @@ def test_cli_bad_input(args):
 
 
 def test_identify_report_fields():
-    r = identify(PAPER, frequencies=[5.0, 80.0])
-    assert set(r["models"]) == {"continuous", "sampled"}
+    r = telepass.identify(PAPER, frequencies=[5.0, 80.0])
+    assert isinstance(r, telepass.IdentifyReport) and set(r.models) == {"continuous", "sampled"}
+    assert r.measured.h.shape == (2, 2, 2) and r.frequencies.tolist() == [5.0, 80.0]
+    np.testing.assert_array_equal(r.models["sampled"].h, telepass.two_port(
+        PAPER, "sampled", [5.0, 80.0]).h)
     # only 5 Hz is below the 50 Hz comparison limit
-    for m in r["models"].values():
-        assert m["max_relative_error"] == m["relative_error"][0]
+    for e in r.errors.values():
+        assert e.max_relative_error == e.relative_error[0]
+    d = r.to_dict()
+    assert list(d) == ["tdpc", "wall_stiffness", "channel", "frequencies", "compare_up_to_hz",
+                       "measured", "models"]
+    assert d["measured"]["h12"]["im"][1] == r.measured.h[1, 0, 1].imag
+    assert d["models"]["continuous"]["relative_error"] == r.errors[
+        "continuous"].relative_error.tolist()
+
+
+@pytest.mark.parametrize(("kwargs", "error", "match"), [
+    ({"wall": 0.0}, telepass.ScenarioError, "^wall: must be a stiffness"),
+    ({"tdpc": "nope"}, telepass.ScenarioError, "^tdpc: unknown preset"),
+    ({"frequencies": [-1.0]}, telepass.ScenarioError, "^frequencies: must be"),
+    ({"wall": "2000"}, TypeError, "wall must be a number"),
+])
+def test_identify_api_errors_name_its_parameters(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        telepass.identify("paper", **kwargs)
 
 
 def test_settle_time_waits_for_the_slowest_pole():
