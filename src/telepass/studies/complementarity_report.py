@@ -3,6 +3,7 @@
 Its fields are the keys of `complementarity.json` (see the README), in their order;
 `to_dict()` is that file without the provenance fields, `to_dataset()` the same numbers on
 labelled axes (xarray), `plot()` the map figure and `plot_energy()` the TDPC cost figure.
+The class itself imports nothing heavy (the map's runs are numba's, its figures matplotlib's).
 """
 
 from __future__ import annotations
@@ -13,12 +14,11 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from telepass.config.schema import Scenario
-from telepass.studies.complementarity import complementarity, summary_markdown
-
 if TYPE_CHECKING:
     import xarray as xr
     from matplotlib.figure import Figure
+
+    from telepass.config.schema import Scenario
 
 # per preset and K_e: (dataset variable, path in the preset's entry, units)
 _PRESET_VARIABLES = (
@@ -52,6 +52,8 @@ class ComplementarityReport:
     def of(cls, scenario: Scenario | str, ke=None, mu_lambda=None, fraction: float = 0.01,
            executor=None, progress=None, model: str = "continuous") -> ComplementarityReport:
         """`telepass.studies.complementarity.complementarity`'s answer, as a report."""
+        from telepass.studies.complementarity import complementarity
+
         return cls(**complementarity(scenario, ke, mu_lambda, fraction, executor, progress,
                                      model))
 
@@ -61,6 +63,8 @@ class ComplementarityReport:
 
     def summary(self) -> str:
         """`summary.md`: what the map says about the paper's claim, from the numbers."""
+        from telepass.studies.complementarity import summary_markdown
+
         return summary_markdown(self.to_dict())
 
     def to_dataset(self) -> xr.Dataset:
