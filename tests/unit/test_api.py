@@ -39,6 +39,17 @@ SHORT = {"duration": 0.5, "environment.segments.1.start": 0.25}
     (lambda: telepass.design("paper", ke_max="500"), "ke_max must be a number"),
     (lambda: telepass.design("paper", be_max=None), "be_max must be a number"),
     (lambda: telepass.design(3.5), "scenario must be a Scenario"),
+    (lambda: telepass.two_port(3.5), "scenario must be a Scenario"),
+    (lambda: telepass.two_port("paper", model=1), "model must be a model name"),
+    (lambda: telepass.two_port("paper", frequencies=5.0), "frequencies must be a list"),
+    (lambda: telepass.two_port("paper", frequencies=["a"]), "frequencies must hold numbers"),
+    (lambda: telepass.identify("paper", tdpc=None), "tdpc must be a TDPC preset name"),
+    (lambda: telepass.identify("paper", wall=None), "wall must be a number"),
+    (lambda: telepass.complementarity("paper", ke=5), "ke must be a list of numbers"),
+    (lambda: telepass.complementarity("paper", mu_lambda={"a": 1}), "mu_lambda must be a list"),
+    (lambda: telepass.complementarity("paper", fraction="0.1"), "fraction must be a number"),
+    (lambda: telepass.complementarity("paper", executor="local:2"), "executor must be"),
+    (lambda: telepass.complementarity("paper", progress=3), "progress must be a callable"),
 ])
 def test_wrong_types_are_type_errors_naming_the_parameter(call, message):
     with pytest.raises(TypeError, match=message):
@@ -58,6 +69,14 @@ def test_wrong_types_are_type_errors_naming_the_parameter(call, message):
      "overrides: controller.kpp: unknown key"),
     (lambda: telepass.design("paper", ke_max=-1.0), "ke_max: must be a finite stiffness"),
     (lambda: telepass.design("paper", be_max=-1.0), "be_max: must be a finite damping"),
+    (lambda: telepass.design("paper", model="discrete"), "model: must be one of"),
+    (lambda: telepass.two_port("paper", overrides={"controller.kpp": 1}),
+     "overrides: controller.kpp: unknown key"),
+    (lambda: telepass.identify("paper", tdpc="fancy"), "tdpc: unknown preset 'fancy'"),
+    (lambda: telepass.identify("paper", wall=1e9), "wall: must be a stiffness"),
+    (lambda: telepass.complementarity("paper", mu_lambda="0:1:3"), "mu_lambda: values must be"),
+    (lambda: telepass.complementarity("paper", fraction=2.0), "fraction: must be between"),
+    (lambda: telepass.complementarity("paper", model="discrete"), "model: must be one of"),
 ])
 def test_value_errors_name_the_parameter_not_a_cli_option(call, message):
     with pytest.raises(telepass.ScenarioError, match=f"^{message}") as info:
