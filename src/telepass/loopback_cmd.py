@@ -93,7 +93,7 @@ def loopback_command(
     settings = Settings(tdpc=tdpc, realtime=realtime, watchdog=watchdog,
                         peer_timeout=peer_timeout)
 
-    def running() -> None:
+    def running(addresses) -> None:
         stderr.print(f"telepass loopback: running {sc.duration:g} s (Ctrl-C stops both sites)",
                      markup=False, highlight=False)
 

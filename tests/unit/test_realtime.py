@@ -18,9 +18,11 @@ from telepass.realtime import (
     SlaveSite,
     rehearse,
     replay,
+    site_pair,
 )
 from telepass.realtime.codec import (
     FIXED_BYTES,
+    TAG_BYTES,
     VERSION,
     Receiver,
     Sender,
@@ -109,8 +111,8 @@ def test_the_flat_step_calls_the_offline_block_functions():
 
 def test_step_is_sense_receive_command():
     sc = load_scenario("paper")
-    a, b = MasterSite(sc), MasterSite(sc)
-    slave = SlaveSite(sc)
+    a, slave = site_pair(sc)
+    b = MasterSite(sc, key=a.key)
     m = Measurement(0.01, 0.0, 1.0)
     from_slave = slave.sense(Measurement(0.0, 0.0, 0.0))
     first = a.sense(m)
@@ -123,8 +125,11 @@ def test_step_is_sense_receive_command():
 
 # -- the codec ---------------------------------------------------------------------------------
 
+KEY = b"k" * 32
+
+
 def _sender(n=5, window=3):
-    s = Sender(window=window)
+    s = Sender(KEY, window=window)
     for i in range(n):
         s.record(i, (0.1 * i, 1.0, 2.0, 0.5 + i, 0.25, 0.125, 3.0 + i, 4.0))
     return s
@@ -133,28 +138,30 @@ def _sender(n=5, window=3):
 def test_datagram_layout_round_trip():
     s = _sender()
     data = s.datagram(4, tick=7)
-    assert len(data) == datagram_bytes(3) == FIXED_BYTES + 72
-    d = decode(data)
+    assert len(data) == datagram_bytes(3) == FIXED_BYTES + 72 == 20 + 64 + 24 + 72 + TAG_BYTES
+    d = decode(data, KEY)
     assert (d.seq, d.tick, d.sample) == (0, 7, 4)
     assert d.payload == s.payload(4)
     assert d.sums == (0.5 + 1.5 + 2.5 + 3.5 + 4.5, 5 * 0.25, 5 * 0.125)
     assert d.window.tolist() == [[3.5, 0.25, 0.125], [2.5, 0.25, 0.125], [1.5, 0.25, 0.125]]
     assert data[:3] == b"TP" + bytes([VERSION])
-    assert decode(s.datagram(None, tick=8)).flags & 1 == 0  # a heartbeat
+    assert decode(s.datagram(None, tick=8), KEY).flags & 1 == 0  # a heartbeat
 
 
 def test_bad_datagrams_are_rejected_and_counted():
     s = _sender()
     good = s.datagram(2, tick=2)
-    r = Receiver(initial=(0.0,) * 8)
+    r = Receiver((0.0,) * 8, KEY)
     assert r.receive(good[:-1]) is None
     assert r.receive(good[:50]) is None
     flipped = bytearray(good)
     flipped[30] ^= 0x01
     assert r.receive(bytes(flipped)) is None
-    body = encode(1, 9, 9, 3, s.payload(3), (0.0, 0.0, 0.0), version=VERSION + 1)
+    assert r.receive(b"XX" + good[2:]) is None
+    body = encode(1, 9, 9, 3, s.payload(3), (0.0, 0.0, 0.0), version=VERSION + 1, key=KEY)
     assert r.receive(body) is None
-    assert (r.truncated, r.bad_checksum, r.wrong_version, r.accepted) == (2, 1, 1, 0)
+    assert (r.truncated, r.bad_tag, r.bad_checksum, r.wrong_version, r.accepted) == \
+        (2, 1, 1, 1, 0)
     assert r.receive(good) is not None
     assert r.held(2) == s.payload(2)[:3] + (0.5 + 1.5 + 2.5, 0.75, 0.375) + s.payload(2)[6:]
     assert r.receive(good) is None  # a duplicate
@@ -165,7 +172,7 @@ def test_bad_datagrams_are_rejected_and_counted():
 
 def test_a_packet_of_a_later_sample_waits():
     s = _sender()
-    r = Receiver(initial=tuple(at_rest(0.0)))
+    r = Receiver(tuple(at_rest(0.0)), KEY)
     r.receive(s.datagram(3, tick=3))
     assert r.held(2) == tuple(at_rest(0.0)) and r.held_sample == -1
     assert r.held(3)[0] == s.payload(3)[0] and r.held_sample == 3
@@ -187,7 +194,7 @@ def test_devices_follow_the_protocol():
 def test_watchdog_commands_zero_force_without_packets():
     sc = load_scenario("paper")
     site = MasterSite(sc, limits=Limits(watchdog=0.005))  # 5 samples at 1 kHz
-    slave = SlaveSite(sc)
+    slave = SlaveSite(sc, key=site.key)
     forces = []
     for k in range(12):
         site.sense(Measurement(0.01, 0.0, 2.0))
@@ -203,14 +210,14 @@ def test_watchdog_commands_zero_force_without_packets():
 
 def test_non_finite_measurements_never_reach_the_actuator():
     sc = load_scenario("paper")
-    site = MasterSite(sc)
+    site, slave = site_pair(sc)
     site.sense(Measurement(0.01, 0.0, 2.0))
-    site.receive(SlaveSite(sc).sense(Measurement(0.0, 0.0, 2.0)))
+    site.receive(slave.sense(Measurement(0.0, 0.0, 2.0)))
     assert site.command().force != 0.0
     before = site.state
     for bad in (Measurement(math.nan, 0.0, 1.0), Measurement(0.0, 0.0, math.inf)):
         assert site.sense(bad) is None
-        hold = decode(site.sender.datagram(site.k, tick=site.k))  # what the other site gets
+        hold = decode(site.sender.datagram(site.k, tick=site.k), site.key)  # what the other site gets
         assert hold.payload[:3] == site.sender.payload(0)[:3] and hold.payload[3:6] == (0,) * 3
         cmd = site.command()
         assert cmd.force == 0.0 and cmd.safe == "non-finite"

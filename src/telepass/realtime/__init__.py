@@ -1,10 +1,11 @@
 """Real time: the sites' per-sample step, packets as bytes, devices, and a UDP loopback.
 
-- `Site`, `MasterSite`, `SlaveSite` (`telepass.realtime.site`): one `sense` / `command` per
-  sample, calling the offline kernel's compiled block functions; `Limits` (watchdog, force and
-  velocity limits, non-finite measurements refused).
-- `telepass.realtime.codec`: the datagram layout, `Sender`, `Receiver` (rejects and counts
-  truncated, bad-checksum, wrong-version and stale datagrams).
+- `Site`, `MasterSite`, `SlaveSite`, `site_pair` (`telepass.realtime.site`): one `sense` /
+  `command` per sample, calling the offline kernel's compiled block functions; `site_pair`
+  makes the two sites sharing one session key; `Limits` (watchdog, force and velocity limits,
+  non-finite measurements refused).
+- `telepass.realtime.codec`: the datagram layout (version 2, HMAC-SHA256 tag), `Sender`,
+  `Receiver` (rejects and counts each kind of bad datagram: `codec.REJECTIONS`).
 - `Device`, `Measurement`, `SimulatedDevice`, `HapticDeviceAdapter`
   (`telepass.realtime.devices`).
 - `rehearse`, `replay` (`telepass.realtime.rehearse`): the step API in process, equal to
@@ -15,8 +16,16 @@
 
 from telepass.realtime.devices import Device, HapticDeviceAdapter, Measurement, SimulatedDevice
 from telepass.realtime.rehearse import InProcessChannel, rehearse, replay
-from telepass.realtime.site import Command, Limits, MasterSite, Site, SlaveSite
+from telepass.realtime.site import (
+    Command,
+    Limits,
+    MasterSite,
+    Site,
+    SlaveSite,
+    StepOrderError,
+    site_pair,
+)
 
 __all__ = ["Command", "Device", "HapticDeviceAdapter", "InProcessChannel", "Limits",
-           "MasterSite", "Measurement", "SimulatedDevice", "Site", "SlaveSite", "rehearse",
-           "replay"]
+           "MasterSite", "Measurement", "SimulatedDevice", "Site", "SlaveSite", "StepOrderError",
+           "rehearse", "replay", "site_pair"]

@@ -1,10 +1,10 @@
 """The bytes two sites exchange: one datagram per packet, and the receiver that checks them.
 
-Layout (version 1, little-endian, `struct` formats in brackets), 20 + 64 + 24 + 24 W + 4 bytes:
+Layout (version 2, little-endian, `struct` formats in brackets), 20 + 64 + 24 + 24 W + 16 bytes:
 
     offset  size  field
     0       2     magic b"TP"
-    2       1     version [B] (1)
+    2       1     version [B] (2)
     3       1     flags [B]: bit 0 payload (0: a heartbeat, whose payload is zeros), bit 1 the
                   sender's last datagram of its tick, bit 2 sent by the master
     4       4     seq [I]: the sender's datagram counter (0, 1, 2, ...; heartbeats count)
@@ -16,47 +16,77 @@ Layout (version 1, little-endian, `struct` formats in brackets), 20 + 64 + 24 + 
                   E_need of that sample (SI units: m, m/s, N, J)
     84      24    sums [3d]: dH, dK, dR accumulated over samples 0 .. sample
     108     24 W  window [3W d]: (dH, dK, dR) of samples sample-1, sample-2, ..., sample-W
-    end-4   4     CRC-32 [I] (zlib.crc32) of all the bytes before it
+    end-16  16    tag: HMAC-SHA256 (`hmac.digest`) of all the bytes before it under the
+                  session key, truncated to its first 16 bytes
+
+Why the tag (version 1 had a CRC-32): a CRC checks integrity, not identity; any local process
+could drive the actuators. The session key is fresh random bytes the parent gives both sites
+(`telepass.realtime.loopback`: over the setup pipe; the step API: `site_pair`), so only the
+peer can make a datagram the receiver accepts. 16 bytes (128 bits) is the truncation NIST SP
+800-107 and RFC 2104 allow with a wide margin (a forgery succeeds with probability 2^-128 per
+try), and it keeps the default datagram (W = 48) at 1276 bytes, inside one Ethernet frame. The
+tag also covers what the CRC did: a flipped bit fails it.
 
 Why the window: when packets are lost or overtaken, the offline kernel's receiver adds the energy
 increments of every packet it skipped (`telepass.loop._held`). A live receiver can do the same,
 bit for bit, when it skipped at most W packets: the newest packet carries the increments of the
 W samples before it. For a longer gap it uses the difference of the accumulated sums (exact to
-rounding) and counts it (`Receiver.approximated`). The default W = 48 keeps a datagram at
-1264 bytes, inside one Ethernet frame.
+rounding) and counts it (`Receiver.approximated`).
 
-The receiver rejects, and counts, a datagram that is truncated (or of the wrong length), whose
-magic or CRC is wrong (bad checksum), of another version, or stale: its sample is not newer than
-the packet already held (a duplicate, or overtaken by a newer one).
+The receiver rejects, and counts (`Receiver.counters()`, timing.json), a datagram that is:
+truncated (or of the wrong length); bad_checksum (its magic is not b"TP"); wrong_version;
+bad_tag (not made with the session key: forged, corrupted, or from another session);
+wrong_direction (a master's datagram at the master, or a slave's at the slave: reflected);
+out_of_window (its tick or sample is more than `reach + lead` samples before the receiver's
+current sample or more than `lead` after it: a genuine one cannot be); non_finite (NaN or inf
+in the payload, the sums or the window, refused as non-finite measurements are);
+pending_full (the buffer of packets not yet used is at `MAX_PENDING`: the farthest-future one
+goes); or stale (its sample is not newer than the packet already held: a duplicate, a replay,
+or overtaken by a newer one).
 """
 
 from __future__ import annotations
 
+import hmac
+import math
+import secrets
 import struct
-import zlib
-from dataclasses import dataclass, field
+from bisect import bisect_left, bisect_right
 from typing import NamedTuple
 
 import numpy as np
 
-VERSION = 1
+VERSION = 2
 MAGIC = b"TP"
 DEFAULT_WINDOW = 48
 PAYLOAD = 1
 LAST_OF_TICK = 2
 FROM_MASTER = 4
+TAG_BYTES = 16  # HMAC-SHA256 truncated to 128 bits (see above)
+KEY_BYTES = 32  # a session key: as long as the hash's output
+MAX_PENDING = 4096  # packets received and not yet used (a site's later samples, a burst)
+REJECTIONS = ("truncated", "bad_checksum", "wrong_version", "bad_tag", "wrong_direction",
+              "out_of_window", "non_finite", "pending_full", "stale")
 
 _HEADER = struct.Struct("<2sBBIIIHH")
 _BODY = struct.Struct("<8d3d")
-_CRC = struct.Struct("<I")
 HEADER_BYTES = _HEADER.size  # 20
-FIXED_BYTES = _HEADER.size + _BODY.size + _CRC.size  # 112: a datagram with W = 0
+FIXED_BYTES = _HEADER.size + _BODY.size + TAG_BYTES  # 124: a datagram with W = 0
 _ZEROS = (0.0,) * 11
+
+
+def new_key() -> bytes:
+    """A fresh random session key."""
+    return secrets.token_bytes(KEY_BYTES)
 
 
 def datagram_bytes(window: int) -> int:
     """Size of a datagram with a window of `window` triples."""
     return FIXED_BYTES + 24 * window
+
+
+def _tag(key: bytes, data) -> bytes:
+    return hmac.digest(key, data, "sha256")[:TAG_BYTES]
 
 
 class Decoded(NamedTuple):
@@ -70,13 +100,15 @@ class Decoded(NamedTuple):
 
 
 def encode(flags: int, seq: int, tick: int, sample: int = 0, payload: tuple = (),
-           sums: tuple = (), window: bytes = b"", version: int = VERSION) -> bytes:
-    """One datagram; a heartbeat (no PAYLOAD flag) needs no payload. `window`: the packed
-    little-endian doubles of the triples, newest first."""
+           sums: tuple = (), window: bytes = b"", version: int = VERSION, *,
+           key: bytes = b"") -> bytes:
+    """One datagram, tagged with `key` (without one, no receiver accepts it); a heartbeat (no
+    PAYLOAD flag) needs no payload. `window`: the packed little-endian doubles of the triples,
+    newest first."""
     body = _BODY.pack(*(payload + sums if flags & PAYLOAD else _ZEROS))
     data = _HEADER.pack(MAGIC, version, flags, seq, tick, sample, len(window) // 24, 0) + body \
         + window
-    return data + _CRC.pack(zlib.crc32(data))
+    return data + _tag(key, data)
 
 
 class CodecError(ValueError):
@@ -87,61 +119,93 @@ class CodecError(ValueError):
         self.kind = kind
 
 
-def decode(data: bytes) -> Decoded:
-    """The fields of a datagram, or CodecError(kind) with kind truncated, bad_checksum or
-    wrong_version."""
+def decode(data: bytes, key: bytes = b"") -> Decoded:
+    """The fields of a datagram tagged with `key`, or CodecError(kind) with kind truncated,
+    bad_checksum (the magic), wrong_version or bad_tag."""
     if len(data) < FIXED_BYTES:
         raise CodecError("truncated", f"{len(data)} bytes, a datagram has at least {FIXED_BYTES}")
     magic, version, flags, seq, tick, sample, n, _ = _HEADER.unpack_from(data)
     if len(data) != datagram_bytes(n):
         raise CodecError("truncated", f"{len(data)} bytes, the header says {datagram_bytes(n)}")
-    if magic != MAGIC or _CRC.unpack_from(data, len(data) - 4)[0] != zlib.crc32(
-            memoryview(data)[:-4]):
-        raise CodecError("bad_checksum", "the magic or the CRC-32 does not match")
+    if magic != MAGIC:
+        raise CodecError("bad_checksum", "the magic is not b'TP'")
     if version != VERSION:
         raise CodecError("wrong_version", f"version {version}, this receiver reads {VERSION}")
+    view = memoryview(data)
+    if not hmac.compare_digest(view[-TAG_BYTES:], _tag(key, view[:-TAG_BYTES])):
+        raise CodecError("bad_tag", "the tag does not match the session key")
     body = _BODY.unpack_from(data, HEADER_BYTES)
     window = np.frombuffer(data, "<f8", 3 * n, HEADER_BYTES + _BODY.size).reshape(n, 3)
     return Decoded(flags, seq, tick, sample, body[:8], body[8:], window)
 
 
-@dataclass
 class Receiver:
     """One site's inbound side: checks datagrams and forms the packet the site holds.
 
     `receive` takes datagrams as they come; `held` (once per sample, before the command) returns
     the packet to use, as `telepass.loop._held` forms it from the newest packet received.
+    `key`: the session key; `from_master`: whether the other site is the master; `reach`: the
+    largest delay of the channel [samples]; `lead`: how far the other site's clock may be
+    ahead or behind [samples]. Together they bound the ticks and samples accepted.
     """
 
-    initial: tuple  # the packet held before the first arrives (`telepass.sites.at_rest`)
-    accepted: int = 0
-    heartbeats: int = 0
-    truncated: int = 0
-    bad_checksum: int = 0
-    wrong_version: int = 0
-    stale: int = 0
-    reordered: int = 0  # accepted or stale payloads that came after a later sample (RFC 4737)
-    approximated: int = 0  # gaps longer than the window: energies from the sums
-    held_sample: int = -1
-    last_tick: int = -1  # the newest tick a datagram of the other site was sent at
-    last_of_tick: int = -1  # the newest tick whose last datagram arrived
-    newest_seen: int = -1
-    arrived: list = field(default_factory=list)  # samples of the payloads received, in order
-    _held_row: tuple = ()
-    _held_sums: tuple = (0.0, 0.0, 0.0)
-    _pending: dict = field(default_factory=dict)  # sample -> Decoded, newer than held
+    def __init__(self, initial: tuple, key: bytes, from_master: bool = True, reach: int = 0,
+                 lead: int = 1000):
+        if not isinstance(key, bytes | bytearray) or not key:
+            raise ValueError("key: the session key must be non-empty bytes")
+        self.initial = initial  # held before the first arrives (`telepass.sites.at_rest`)
+        self.key = bytes(key)
+        self.from_master = from_master
+        self.reach, self.lead = int(reach), int(lead)
+        self.accepted = self.heartbeats = 0
+        for kind in REJECTIONS:
+            setattr(self, kind, 0)
+        self.reordered = 0  # accepted or stale payloads that came after a later sample (RFC 4737)
+        self.approximated = 0  # gaps longer than the window: energies from the sums
+        self.held_sample = -1
+        self.last_tick = -1  # the newest tick a datagram of the other site was sent at
+        self.last_of_tick = -1  # the newest tick whose last datagram arrived
+        self.newest_seen = -1
+        self.arrived: list[int] = []  # samples of the payloads received, in order
+        self._held_row: tuple = ()
+        self._held_sums: tuple = (0.0, 0.0, 0.0)
+        self._pending: dict[int, Decoded] = {}  # sample -> Decoded, newer than held
+        self._order: list[int] = []  # the keys of _pending, sorted
+        self._widest = 0  # the longest window pending
 
-    def receive(self, data: bytes) -> Decoded | None:
-        """Check one datagram; the decoded one, or None when it was rejected (and counted)."""
+    @property
+    def pending(self) -> int:
+        """Packets received and not yet used (at most MAX_PENDING)."""
+        return len(self._order)
+
+    def _reject(self, kind: str) -> None:
+        setattr(self, kind, getattr(self, kind) + 1)
+
+    def receive(self, data: bytes, now: int | None = None) -> Decoded | None:
+        """Check one datagram arriving at sample `now` (None: no window check); the decoded
+        one, or None when it was rejected (and counted)."""
         try:
-            d = decode(data)
+            d = decode(data, self.key)
         except CodecError as exc:
-            setattr(self, exc.kind, getattr(self, exc.kind) + 1)
+            self._reject(exc.kind)
+            return None
+        if bool(d.flags & FROM_MASTER) != self.from_master:
+            self._reject("wrong_direction")
+            return None
+        payload = d.flags & PAYLOAD
+        if now is not None:
+            lo, hi = now - self.reach - self.lead, now + self.lead
+            if not lo <= d.tick <= hi or (payload and not lo <= d.sample <= hi):
+                self._reject("out_of_window")
+                return None
+        if payload and not (all(map(math.isfinite, d.payload + d.sums))
+                            and np.isfinite(d.window).all()):
+            self._reject("non_finite")
             return None
         self.last_tick = max(self.last_tick, d.tick)
         if d.flags & LAST_OF_TICK:
             self.last_of_tick = max(self.last_of_tick, d.tick)
-        if not d.flags & PAYLOAD:
+        if not payload:
             self.heartbeats += 1
             return d
         self.arrived.append(d.sample)
@@ -151,8 +215,16 @@ class Receiver:
         if d.sample <= self.held_sample or d.sample in self._pending:
             self.stale += 1
             return None
+        order = self._order
+        if len(order) >= MAX_PENDING:  # the farthest-future packet goes
+            self.pending_full += 1
+            if d.sample > order[-1]:
+                return None
+            del self._pending[order.pop()]
         self.accepted += 1
         self._pending[d.sample] = d
+        order.insert(bisect_left(order, d.sample), d.sample)
+        self._widest = max(self._widest, len(d.window))
         return d
 
     def held(self, now: int | None = None) -> tuple:
@@ -161,13 +233,14 @@ class Receiver:
         site running late may have packets of the other's later samples: they wait); its
         energy increments summed with those of the packets it skipped; zero increments when
         nothing new arrived."""
-        usable = [j for j in self._pending if now is None or j <= now]
-        if not usable:
+        order = self._order
+        used = len(order) if now is None else bisect_right(order, now)
+        if not used:
             if self.held_sample < 0:
                 return self.initial
             row = self._held_row
             return (row[0], row[1], row[2], 0.0, 0.0, 0.0, row[6], row[7])
-        index = max(usable)
+        index = order[used - 1]
         d = self._pending[index]
         row = d.payload
         previous = self.held_sample
@@ -188,38 +261,47 @@ class Receiver:
                               d.sums[2] - before[2])
             packet = (row[0], row[1], row[2], dH, dK, dR, row[6], row[7])
         self.held_sample, self._held_row, self._held_sums = index, row, d.sums
-        self._pending = {j: e for j, e in self._pending.items() if j > index}
+        for j in order[:used]:
+            del self._pending[j]
+        del order[:used]
         return packet
 
     def _increments(self, first: int, last: int) -> list | None:
         """(dH, dK, dR) of samples first .. last from the pending datagrams, or None when one
-        of them is in none (a gap longer than the windows)."""
+        of them is in none (a gap longer than the windows). Each sample looks at most at the
+        pending packets of the next `_widest` samples."""
         found = []
+        pending, order = self._pending, self._order
         for j in range(first, last + 1):
-            for sample, d in self._pending.items():
-                if sample == j:
-                    found.append(d.payload[3:6])
-                    break
-                if 0 <= sample - 1 - j < len(d.window):
-                    found.append(tuple(float(v) for v in d.window[sample - 1 - j]))
+            d = pending.get(j)
+            if d is not None:
+                found.append(d.payload[3:6])
+                continue
+            for i in range(bisect_left(order, j + 1), len(order)):
+                sample = order[i]
+                if sample - 1 - j >= self._widest:
+                    return None
+                window = pending[sample].window
+                if sample - 1 - j < len(window):
+                    found.append(tuple(float(v) for v in window[sample - 1 - j]))
                     break
             else:
                 return None
         return found
 
     def counters(self) -> dict[str, int]:
-        return {"accepted": self.accepted, "heartbeats": self.heartbeats,
-                "truncated": self.truncated, "bad_checksum": self.bad_checksum,
-                "wrong_version": self.wrong_version, "stale": self.stale,
-                "reordered": self.reordered, "approximated": self.approximated}
+        names = ("accepted", "heartbeats", *REJECTIONS, "reordered", "approximated")
+        return {name: getattr(self, name) for name in names}
 
 
 class Sender:
     """One site's outbound side: its recent packets (a ring of `history` samples: enough for
-    the window and for a channel that holds packets back), their sums and windows."""
+    the window and for the longest the channel holds a packet back), their sums and windows,
+    tagged with the session `key`."""
 
-    def __init__(self, window: int = DEFAULT_WINDOW, from_master: bool = True,
+    def __init__(self, key: bytes, window: int = DEFAULT_WINDOW, from_master: bool = True,
                  history: int = 65_536):
+        self.key = bytes(key)
         self.window = window
         self.from_master = from_master
         self.history = max(history, window + 1)
@@ -251,7 +333,7 @@ class Sender:
         flags = (LAST_OF_TICK if last else 0) | (FROM_MASTER if self.from_master else 0)
         if sample is None:
             seq, self.seq = self.seq, self.seq + 1
-            return encode(flags, seq, tick)
+            return encode(flags, seq, tick, key=self.key)
         payload = self.payload(sample)
         lo, hi = max(sample - self.window, 0) % self.history, sample % self.history
         if lo <= hi:  # contiguous in the ring
@@ -262,4 +344,4 @@ class Sender:
         window = rows.astype("<f8", copy=False).tobytes()
         seq, self.seq = self.seq, self.seq + 1
         return encode(flags | PAYLOAD, seq, tick, sample, payload,
-                      tuple(self._sums[sample % self.history].tolist()), window)
+                      tuple(self._sums[sample % self.history].tolist()), window, key=self.key)

@@ -24,8 +24,21 @@ lateness, the packet of the other site it held, and its forces. The recorded arr
 replayed through the offline kernel (`telepass.realtime.rehearse.replay`) must give the same
 forces: `replay.max_abs_difference`.
 
-A peer that sends nothing for `peer_timeout` seconds (heartbeats come every sample) ends the
-run with `PeerLost`; Ctrl-C stops both processes after their current sample.
+Identity: the parent draws a fresh session key (`codec.new_key`) and gives it to both sites
+over their setup pipes with the peer's port; each site `connect()`s its socket to the peer's
+address (the kernel drops datagrams from any other) and its receiver checks every datagram's
+HMAC tag, direction, tick and sample window (`telepass.realtime.codec`).
+
+Lifetimes: a peer that sends nothing for `peer_timeout` seconds (heartbeats come every sample;
+math.inf: never) ends the run with `LoopbackError`; Ctrl-C or SIGTERM to the parent stops both
+processes after their current sample (a "stop" on their pipe). A site stops by itself when its
+parent goes: on Linux the kernel kills it (`PR_SET_PDEATHSIG`, SIGKILL, set when it starts;
+the signal follows the thread that started it, the one calling `run_loopback`), and
+everywhere it stops at the first sample after its pipe reads end-of-file. A site that does not
+stop within `STOP_S` seconds is terminated, then killed. No synchronisation primitive is used
+(the pipes carry everything), so multiprocessing's resource tracker only holds the pipe it
+reads and exits when the parent and both sites are gone. Any exception in a site reaches the
+parent as one line (`LoopbackError`).
 """
 
 from __future__ import annotations
@@ -37,19 +50,22 @@ import os
 import select
 import signal
 import socket
+import threading
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from telepass.realtime.codec import DEFAULT_WINDOW, datagram_bytes
+from telepass.realtime.codec import DEFAULT_WINDOW, REJECTIONS, datagram_bytes, new_key
 from telepass.realtime.devices import SimulatedDevice, monotonic_ns
 from telepass.realtime.site import Limits, Site
 
 SPIN_NS = 200_000  # sleep to this much before a deadline, then spin
 HOST = "127.0.0.1"
 START_DELAY_NS = 300_000_000  # from the go to sample 0: both loops are waiting by then
+STOP_S = 2.0  # s a site has to stop (each of join, terminate, kill)
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
+_PR_SET_PDEATHSIG = 1
 
 
 class LoopbackError(RuntimeError):
@@ -65,6 +81,14 @@ class Settings:
     watchdog: float | None = None  # s, the sites' watchdog (None: the channel's delay + 0.5 s)
     window: int = DEFAULT_WINDOW
     fault: str | None = None  # tests: "slave-crash" ends the slave abruptly mid-run
+
+    def __post_init__(self):
+        for name in ("exchange_budget", "peer_timeout"):
+            value = getattr(self, name)
+            if not value > 0:  # NaN too
+                raise ValueError(f"Settings.{name} must be positive, got {value!r}")
+        if self.watchdog is not None:
+            Limits(watchdog=self.watchdog)  # refuses NaN and non-positive values
 
 
 def sleep_until(deadline_ns: int, spin_ns: int = SPIN_NS) -> int:
@@ -100,13 +124,34 @@ def realtime_scheduling(cpu: int | None) -> tuple[bool, str]:
     return True, ", ".join(notes)
 
 
-def _site_process(scenario, master: bool, settings: Settings, conn, stop) -> None:
-    """One site's process: handshake on `conn`, the loop, the record sent back on `conn`."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us through `stop`
+def _die_with_parent(parent: int) -> None:
+    """Ask the kernel to kill this process when its parent goes (Linux); gone already: exit."""
     try:
-        conn.send(("result", _site_loop(scenario, master, settings, conn, stop)))
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass  # not Linux: the end-of-file on the pipe stops the loop
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def _site_process(scenario, master: bool, settings: Settings, conn, parent: int) -> None:
+    """One site's process: handshake on `conn`, the loop, the record (or one line saying what
+    went wrong) sent back on `conn`."""
+    _die_with_parent(parent)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us through the pipe
+    role = "master" if master else "slave"
+    try:
+        message = ("result", _site_loop(scenario, master, settings, conn))
     except LoopbackError as exc:
-        conn.send(("error", str(exc)))
+        message = ("error", str(exc))
+    except Exception as exc:  # noqa: BLE001 - one line to the user, whatever it was
+        text = (str(exc).splitlines() or [""])[0][:300]
+        message = ("error", f"the {role} process failed: {type(exc).__name__}: {text}")
+    try:
+        conn.send(message)
+    except OSError:
+        pass  # the parent is gone: nobody to tell
 
 
 def _arrival_table(scenario, master: bool) -> np.ndarray | None:
@@ -119,15 +164,29 @@ def _arrival_table(scenario, master: bool) -> np.ndarray | None:
                     float(scenario.sample_rate), scenario.seed, stream).arrival
 
 
-def _site_loop(scenario, master: bool, settings: Settings, conn, stop) -> dict:
+def _stopped(conn) -> bool:
+    """A "stop" from the parent, or its end of the pipe closed (it is gone)."""
+    if not conn.poll():
+        return False
+    try:
+        conn.recv()
+    except (EOFError, OSError):
+        raise LoopbackError("the parent process is gone") from None
+    return True
+
+
+def _site_loop(scenario, master: bool, settings: Settings, conn) -> dict:
     n = scenario.n_samples + 1
     period = round(1e9 / float(scenario.sample_rate))
     watchdog = settings.watchdog
     if watchdog is None:
         d = scenario.channel.direction("backward" if master else "forward")
         watchdog = d.delay + 4.0 * d.jitter + 0.5
+    if not conn.poll(10.0):
+        raise LoopbackError("no session key from the parent within 10 s")
+    _, key = conn.recv()
     site = Site.from_scenario(scenario, master, settings.tdpc, Limits(watchdog=watchdog),
-                              settings.window)
+                              settings.window, key)
     device = SimulatedDevice.from_scenario(scenario, master=master)
     arrival = _arrival_table(scenario, master)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -147,7 +206,7 @@ def _site_loop(scenario, master: bool, settings: Settings, conn, stop) -> dict:
     if not conn.poll(10.0):
         raise LoopbackError("no start from the parent within 10 s")
     _, peer_port, t0 = conn.recv()
-    peer = (HOST, peer_port)
+    sock.connect((HOST, peer_port))  # from now on the kernel drops anyone else's datagrams
 
     late = np.zeros(n, dtype=np.int64)
     busy = np.zeros(n, dtype=np.int64)  # ns from the deadline to the force written
@@ -164,12 +223,12 @@ def _site_loop(scenario, master: bool, settings: Settings, conn, stop) -> dict:
     due: dict[int, list[int]] = {}
     dropped = 0
     budget = int(settings.exchange_budget * period)
-    timeout_ns = int(settings.peer_timeout * 1e9)
+    timeout_ns = None if math.isinf(settings.peer_timeout) else int(settings.peer_timeout * 1e9)
     receiver = site.receiver
     last_heard = t0
     done = 0
     for k in range(n):
-        if stop.is_set():
+        if _stopped(conn):
             break
         if settings.fault == "slave-crash" and not master and k == n // 2:
             os._exit(3)  # a crash: no goodbye, no result
@@ -189,11 +248,11 @@ def _site_loop(scenario, master: bool, settings: Settings, conn, stop) -> dict:
         try:
             if samples:
                 for i, sample in enumerate(samples):
-                    sock.sendto(site.sender.datagram(sample, k, i == len(samples) - 1), peer)
+                    sock.send(site.sender.datagram(sample, k, i == len(samples) - 1))
                     sent_tick[sample] = k
                     sent_ns[sample] = monotonic_ns()
             else:
-                sock.sendto(site.sender.datagram(None, k), peer)
+                sock.send(site.sender.datagram(None, k))
         except OSError:
             pass  # the peer's port is gone (it stopped): the silence below tells
         end = deadline + budget
@@ -219,7 +278,7 @@ def _site_loop(scenario, master: bool, settings: Settings, conn, stop) -> dict:
         device.advance()
         held[k], F[k], F_pas[k], force[k] = cmd.held, cmd.F, cmd.F_pas, cmd.force
         done = k + 1
-        if monotonic_ns() - last_heard > timeout_ns:
+        if timeout_ns is not None and monotonic_ns() - last_heard > timeout_ns:
             raise LoopbackError(f"the {'slave' if master else 'master'} process sent nothing for "
                                 f"{settings.peer_timeout:g} s (at sample {k}): it crashed or "
                                 "stopped")
@@ -250,30 +309,37 @@ def _site_loop(scenario, master: bool, settings: Settings, conn, stop) -> dict:
 
 def run_loopback(scenario, settings: Settings = Settings(), on_ready=None) -> dict:
     """Run both processes over the whole scenario; {"master": record, "slave": record,
-    "interrupted": bool}. Raises LoopbackError when a process fails or goes silent."""
+    "interrupted": bool}. Raises LoopbackError when a process fails or goes silent.
+    `on_ready(addresses)`: called once both run, with {"master": (host, port), "slave": ...}.
+    SIGTERM is taken as Ctrl-C while this runs (in the main thread)."""
     ctx = mp.get_context("spawn")
-    stop = ctx.Event()
     conns, procs = {}, {}
     for role in ("master", "slave"):
         parent, child = ctx.Pipe()
         conns[role] = parent
         procs[role] = ctx.Process(target=_site_process, name=f"telepass-{role}",
-                                  args=(scenario, role == "master", settings, child, stop),
-                                  daemon=True)
+                                  args=(scenario, role == "master", settings, child,
+                                        os.getpid()), daemon=True)
     interrupted = False
+    main = threading.current_thread() is threading.main_thread()
+    term = signal.signal(signal.SIGTERM, _interrupt) if main else None
     try:
-        ignore = signal.signal(signal.SIGINT, signal.SIG_IGN)  # inherited: a Ctrl-C while the
-        try:  # children start does not kill them; the parent stops them through `stop`
+        ignore = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None  # inherited:
+        try:  # a Ctrl-C while the children start does not kill them; we stop them
             for p in procs.values():
                 p.start()
         finally:
-            signal.signal(signal.SIGINT, ignore)
+            if main:
+                signal.signal(signal.SIGINT, ignore)
+        key = new_key()
+        for role in procs:
+            _send(conns[role], ("key", key))
         ready = {role: _expect(conns[role], procs[role], "ready", 120.0) for role in procs}
         t0 = monotonic_ns() + START_DELAY_NS
-        conns["master"].send(("go", ready["slave"][0], t0))
-        conns["slave"].send(("go", ready["master"][0], t0))
+        _send(conns["master"], ("go", ready["slave"][0], t0))
+        _send(conns["slave"], ("go", ready["master"][0], t0))
         if on_ready is not None:
-            on_ready()
+            on_ready({role: (HOST, ready[role][0]) for role in procs})
         limit = scenario.duration + 30.0
         records = {}
         try:
@@ -281,24 +347,44 @@ def run_loopback(scenario, settings: Settings = Settings(), on_ready=None) -> di
                 records[role] = _expect(conns[role], procs[role], "result", limit)
         except KeyboardInterrupt:
             interrupted = True
-            stop.set()
+            for role in procs:
+                _send(conns[role], ("stop",))
             for role in procs:
                 if role not in records:
                     records[role] = _expect(conns[role], procs[role], "result", 10.0)
-    except KeyboardInterrupt:
-        interrupted = True
-        stop.set()
-        raise
     finally:
-        stop.set()
-        for p in procs.values():
-            p.join(5.0)
-            if p.is_alive():
-                p.terminate()
-                p.join(5.0)
+        if main:
+            signal.signal(signal.SIGTERM, term)
+        for role in procs:
+            _send(conns[role], ("stop",))
+        _reap(procs.values())
+        for c in conns.values():
+            c.close()
     for role in procs:
         records[role] = dict(records[role][0], ready=ready[role])
     return {**records, "interrupted": interrupted}
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _send(conn, message) -> None:
+    try:
+        conn.send(message)
+    except OSError:
+        pass  # that process is gone: `_expect` says so
+
+
+def _reap(procs) -> None:
+    """Each process joined within STOP_S, else terminated, else killed (a stopped one too)."""
+    for p in procs:
+        for end in (None, p.terminate, p.kill):
+            if end is not None:
+                end()
+            p.join(STOP_S)
+            if not p.is_alive():
+                break
 
 
 def _expect(conn, proc, kind: str, timeout: float):
@@ -351,8 +437,7 @@ def _direction(sender: dict, receiver: dict) -> dict:
             "dropped_by_channel": int(sender["dropped_by_channel"]),
             "reordered": int(receiver["receiver"]["reordered"]),
             "stale": int(receiver["receiver"]["stale"]),
-            "rejected": int(sum(receiver["receiver"][k] for k in
-                                ("truncated", "bad_checksum", "wrong_version")))}
+            "rejected": int(sum(receiver["receiver"][k] for k in REJECTIONS if k != "stale"))}
 
 
 def report(scenario, settings: Settings, run: dict) -> tuple[dict, dict[str, np.ndarray]]:

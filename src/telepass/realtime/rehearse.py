@@ -19,7 +19,7 @@ import numpy as np
 
 from telepass.realtime.codec import DEFAULT_WINDOW
 from telepass.realtime.devices import SimulatedDevice
-from telepass.realtime.site import Limits, Site
+from telepass.realtime.site import Limits, site_pair
 from telepass.signals import SIGNALS
 
 ROW = {name: i for i, name in enumerate(SIGNALS)}
@@ -44,16 +44,16 @@ class InProcessChannel:
 
 
 def rehearse(scenario, tdpc: str | None = None, limits: Limits | None = None,
-             window: int = DEFAULT_WINDOW) -> tuple[dict[str, np.ndarray], dict]:
+             window: int = DEFAULT_WINDOW, inject=None) -> tuple[dict[str, np.ndarray], dict]:
     """Step both sites over the scenario; (signals as `telepass.simulate` names them, info).
 
-    info: the receivers' counters per site and the number of valid samples.
+    info: the receivers' counters per site and the number of valid samples. `inject(k)`
+    (tests): (datagrams to the master, to the slave) that arrive at sample k before the
+    channel's, as a hostile or broken sender would put them there.
     """
     from telepass.channel import tables
 
-    limits = limits or Limits()
-    master = Site.from_scenario(scenario, True, tdpc, limits, window)
-    slave = Site.from_scenario(scenario, False, tdpc, limits, window)
+    master, slave = site_pair(scenario, tdpc, limits=limits or Limits(), window=window)
     dev_m = SimulatedDevice.from_scenario(scenario, master=True)
     dev_s = SimulatedDevice.from_scenario(scenario, master=False)
     found = tables(scenario)
@@ -70,9 +70,10 @@ def rehearse(scenario, tdpc: str | None = None, limits: Limits | None = None,
         mm, ms = dev_m.read(), dev_s.read()
         forward.send(k, master.sense(mm))
         backward.send(k, slave.sense(ms))
-        for data in forward.deliver(k):
+        to_master, to_slave = inject(k) if inject is not None else ((), ())
+        for data in (*to_slave, *forward.deliver(k)):
             slave.receive(data)
-        for data in backward.deliver(k):
+        for data in (*to_master, *backward.deliver(k)):
             master.receive(data)
         cm, cs = master.command(), slave.command()
         sm, ss = master.state, slave.state
@@ -98,19 +99,23 @@ def rehearse(scenario, tdpc: str | None = None, limits: Limits | None = None,
 
 def replay(scenario, tdpc: str | None, received_f: np.ndarray, received_b: np.ndarray
            ) -> dict[str, np.ndarray]:
-    """The offline kernel over a recorded arrival pattern of len(received_f) samples."""
-    from telepass.loading import load_scenario
+    """The offline kernel over a recorded arrival pattern of len(received_f) samples (at most
+    the scenario's). A shorter pattern (a run stopped early) is replayed over the whole
+    scenario, holding its last packets, and cut: the kernel is causal, so its first samples
+    are those of the short run (and no stiffness segment has to be left out)."""
     from telepass.loop import run_sites
     from telepass.simulate import site_inputs
     from telepass.tdpc import resolve
 
-    n = len(received_f)
-    rate = float(scenario.sample_rate)
-    sc = load_scenario(scenario, {"duration": (n - 1) / rate}) if n - 1 != \
-        scenario.n_samples else scenario
-    inputs = list(site_inputs(sc, resolve(sc.tdpc, tdpc)))
-    inputs[9] = np.ascontiguousarray(received_f, dtype=np.int64)
-    inputs[10] = np.ascontiguousarray(received_b, dtype=np.int64)
-    out = np.zeros((len(SIGNALS), n))
-    n_valid = run_sites(*inputs, out)
+    n, total = len(received_f), scenario.n_samples + 1
+    if n > total:
+        raise ValueError(f"{n} recorded samples, the scenario has {total}")
+    inputs = list(site_inputs(scenario, resolve(scenario.tdpc, tdpc)))
+    for i, received in ((9, received_f), (10, received_b)):
+        full = np.empty(total, dtype=np.int64)
+        full[:n] = received
+        full[n:] = received[-1] if n else -1
+        inputs[i] = full
+    out = np.zeros((len(SIGNALS), total))
+    n_valid = min(run_sites(*inputs, out), n)
     return {name: out[i, :n_valid].copy() for i, name in enumerate(SIGNALS)}

@@ -1,6 +1,7 @@
 """A site of the chain as a real-time loop runs it: one `step` per sample, packets as bytes.
 
-    site = MasterSite(scenario, tdpc="extended")    # or SlaveSite
+    master, slave = site_pair(scenario, tdpc="extended")   # one session key for both
+    site = master                                          # (or MasterSite(..., key=key))
     m = device.read()
     datagram = site.sense(m)          # phase 1: this sample's packet, bytes for the other site
     site.receive(data)                # every datagram the other site sent that has arrived
@@ -17,6 +18,13 @@ Safety (`Limits`): a watchdog (no new packet from the other site for `watchdog` 
 force, reported), a force limit and a velocity limit per device, and a measurement that is not
 finite never reaches the actuator (the sample is refused, counted, and the force is zero). The
 defaults are off, as the offline kernel runs; a hardware user sets them.
+
+Identity: every datagram is tagged with a session key (`telepass.realtime.codec`). A site made
+without `key=` draws a random one, so two sites made separately do not accept each other's
+datagrams; `site_pair` makes the two sites of a scenario sharing one.
+
+Order: per sample `sense`, then any `receive`, then `command`; a call out of that order raises
+`StepOrderError` (a `command` without its `sense` would compute from zeros).
 """
 
 from __future__ import annotations
@@ -27,19 +35,55 @@ from typing import NamedTuple
 
 import numpy as np
 
-from telepass.realtime.codec import DEFAULT_WINDOW, Receiver, Sender
+from telepass.realtime.codec import DEFAULT_WINDOW, Receiver, Sender, new_key
 from telepass.realtime.devices import Measurement
 from telepass.realtime.step import command_into, sense_into, state_of, state_row
 from telepass.sites import SiteParams, at_rest, initial_state, quantise, site_parameters, site_row
 
+LEAD_S = 1.0  # s the other site's clock may run ahead or behind (datagrams beyond: dropped)
+
 
 @dataclass(frozen=True)
 class Limits:
-    """Per-device safety limits; math.inf (or None for the watchdog): off."""
+    """Per-device safety limits, each positive; math.inf (or None for the watchdog): off.
+
+    NaN, zero and negative values are refused (ValueError naming the field): a NaN compares
+    false and would switch a limit off silently. A watchdog of math.inf is off, like None.
+    """
 
     max_force: float = math.inf  # N, |force| written to the device
     max_velocity: float = math.inf  # m/s, beyond it: zero force
     watchdog: float | None = None  # s without a new packet from the other site: zero force
+
+    def __post_init__(self):
+        for name, unit in (("max_force", "N"), ("max_velocity", "m/s"), ("watchdog", "s")):
+            value = getattr(self, name)
+            if name == "watchdog" and value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+                off = "None or math.inf" if name == "watchdog" else "math.inf"
+                raise ValueError(f"Limits.{name} must be a positive number of {unit} ({off}: "
+                                 f"off), got {value!r}")
+
+
+class StepOrderError(RuntimeError):
+    """A site's calls out of order: per sample sense, receive, then command."""
+
+
+def largest_delay(scenario) -> int:
+    """The longest the scenario's channel holds a packet back inside the run [samples]."""
+    from telepass.channel import tables
+
+    found = tables(scenario)
+    if found is None:
+        return 0
+    n = scenario.n_samples + 1
+    longest = 0
+    for t in found:
+        index = np.flatnonzero(t.arrival >= 0)
+        if index.size:
+            longest = max(longest, int(np.max(np.minimum(t.arrival[index], n) - index)))
+    return longest
 
 
 class Command(NamedTuple):
@@ -72,14 +116,22 @@ class Site:
     """One site: its parameters, state, sender and receiver, and the safety layer."""
 
     def __init__(self, params: SiteParams, q0_measured: float, other_q0_measured: float,
-                 limits: Limits = Limits(), window: int = DEFAULT_WINDOW):
+                 limits: Limits = Limits(), window: int = DEFAULT_WINDOW,
+                 key: bytes | None = None, reach: int = 0, history: int | None = None):
+        """`key`: the session key (None: a random one); `reach`: the channel's largest delay
+        [samples]; `history`: the sender's ring (None: reach + window + 1)."""
         self.params = params
         self.master = bool(params.is_master)
         self.limits = limits
+        self.key = new_key() if key is None else bytes(key)
         self._row = site_row(params)
         self._state = state_row(initial_state(q0_measured))
-        self.sender = Sender(window=window, from_master=self.master)
-        self.receiver = Receiver(initial=tuple(float(v) for v in at_rest(other_q0_measured)))
+        self.sender = Sender(self.key, window=window, from_master=self.master,
+                             history=reach + window + 1 if history is None else history)
+        rate = float(params.sample_rate)
+        self.receiver = Receiver(tuple(float(v) for v in at_rest(other_q0_measured)), self.key,
+                                 from_master=not self.master, reach=reach,
+                                 lead=math.ceil(LEAD_S * rate))
         self._rest = tuple(float(v) for v in at_rest(q0_measured))
         self.events = Events()
         self.k = 0  # the current sample
@@ -89,13 +141,14 @@ class Site:
         self._out = np.zeros(3)
         self._refused = False
         self._last_new = 0  # sample at which a new packet of the other site was last held
-        rate = float(params.sample_rate)
-        self._watchdog = (None if limits.watchdog is None
+        self._sensed = False  # sense came for sample k, command not yet
+        self._watchdog = (None if limits.watchdog is None or math.isinf(limits.watchdog)
                           else max(1, math.ceil(limits.watchdog * rate)))
 
     @classmethod
     def from_scenario(cls, scenario, master: bool, tdpc: str | None = None,
-                      limits: Limits = Limits(), window: int = DEFAULT_WINDOW) -> Site:
+                      limits: Limits = Limits(), window: int = DEFAULT_WINDOW,
+                      key: bytes | None = None) -> Site:
         from telepass.tdpc import resolve
 
         options = resolve(scenario.tdpc, tdpc)
@@ -103,7 +156,8 @@ class Site:
         r = scenario.sensors.position_resolution
         qm0 = float(quantise(scenario.master.initial_position, r))
         qs0 = float(quantise(scenario.slave.initial_position, r))
-        return cls(params, qm0 if master else qs0, qs0 if master else qm0, limits, window)
+        return cls(params, qm0 if master else qs0, qs0 if master else qm0, limits, window, key,
+                   largest_delay(scenario))
 
     @property
     def state(self):
@@ -119,6 +173,9 @@ class Site:
         """Phase 1: this sample's packet from the device's measurement, as the datagram to send
         now (None when the measurement was refused: not finite, or with `send=False`: a loop
         that sends later takes `site.sender.datagram(sample, tick)`)."""
+        if self._sensed:
+            raise StepOrderError(f"sense called twice for sample {self.k}: command first")
+        self._sensed = True
         p = self.params
         if not (math.isfinite(m.q) and math.isfinite(m.F) and math.isfinite(m.noise)
                 and (math.isfinite(m.v) or not p.velocity_measured)):
@@ -137,10 +194,14 @@ class Site:
 
     def receive(self, data: bytes) -> None:
         """A datagram from the other site (checked; bad ones are counted and dropped)."""
-        self.receiver.receive(data)
+        self.receiver.receive(data, self.k)
 
     def command(self) -> Command:
         """Phase 2: the force to hold until the next sample, from the newest packet held."""
+        if not self._sensed:
+            raise StepOrderError(f"command called for sample {self.k} without its sense "
+                                 "(sense, receive, command: once each per sample)")
+        self._sensed = False
         k = self.k
         self.k += 1
         held_before = self.receiver.held_sample
@@ -175,6 +236,13 @@ class Site:
         for d in arrived:
             self.receive(d)
         return self.command(), data
+
+
+def site_pair(scenario, tdpc: str | None = None, **kwargs) -> tuple[Site, Site]:
+    """The master and the slave site of a scenario sharing one fresh session key."""
+    key = kwargs.pop("key", None) or new_key()
+    return MasterSite(scenario, tdpc, key=key, **kwargs), SlaveSite(scenario, tdpc, key=key,
+                                                                      **kwargs)
 
 
 def MasterSite(scenario, tdpc: str | None = None, **kwargs) -> Site:  # noqa: N802
