@@ -217,7 +217,7 @@ def test_non_finite_measurements_never_reach_the_actuator():
     before = site.state
     for bad in (Measurement(math.nan, 0.0, 1.0), Measurement(0.0, 0.0, math.inf)):
         assert site.sense(bad) is None
-        hold = decode(site.sender.datagram(site.k, tick=site.k), site.key)  # what the other site gets
+        hold = decode(site.sender.datagram(site.k, tick=site.k), site.key)  # the other gets
         assert hold.payload[:3] == site.sender.payload(0)[:3] and hold.payload[3:6] == (0,) * 3
         cmd = site.command()
         assert cmd.force == 0.0 and cmd.safe == "non-finite"

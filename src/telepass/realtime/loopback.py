@@ -53,6 +53,7 @@ import socket
 import threading
 import time
 from dataclasses import dataclass
+from multiprocessing.connection import wait
 
 import numpy as np
 
@@ -80,7 +81,7 @@ class Settings:
     peer_timeout: float = 1.0  # s of silence from the other process: it is lost
     watchdog: float | None = None  # s, the sites' watchdog (None: the channel's delay + 0.5 s)
     window: int = DEFAULT_WINDOW
-    fault: str | None = None  # tests: "slave-crash" ends the slave abruptly mid-run
+    fault: str | None = None  # tests: "slave-crash" / "slave-error" (an exception) mid-run
 
     def __post_init__(self):
         for name in ("exchange_budget", "peer_timeout"):
@@ -232,6 +233,8 @@ def _site_loop(scenario, master: bool, settings: Settings, conn) -> dict:
             break
         if settings.fault == "slave-crash" and not master and k == n // 2:
             os._exit(3)  # a crash: no goodbye, no result
+        if settings.fault == "slave-error" and not master and k == n // 2:
+            raise RuntimeError(f"a fault injected at sample {k}\nsecond line")
         deadline = t0 + k * period
         woke = sleep_until(deadline)
         late[k] = woke - deadline
@@ -334,24 +337,21 @@ def run_loopback(scenario, settings: Settings = Settings(), on_ready=None) -> di
         key = new_key()
         for role in procs:
             _send(conns[role], ("key", key))
-        ready = {role: _expect(conns[role], procs[role], "ready", 120.0) for role in procs}
+        ready = _expect(conns, procs, "ready", 120.0)
         t0 = monotonic_ns() + START_DELAY_NS
         _send(conns["master"], ("go", ready["slave"][0], t0))
         _send(conns["slave"], ("go", ready["master"][0], t0))
         if on_ready is not None:
             on_ready({role: (HOST, ready[role][0]) for role in procs})
         limit = scenario.duration + 30.0
-        records = {}
+        records: dict = {}
         try:
-            for role in procs:
-                records[role] = _expect(conns[role], procs[role], "result", limit)
+            _expect(conns, procs, "result", limit, records)
         except KeyboardInterrupt:
             interrupted = True
             for role in procs:
                 _send(conns[role], ("stop",))
-            for role in procs:
-                if role not in records:
-                    records[role] = _expect(conns[role], procs[role], "result", 10.0)
+            _expect(conns, procs, "result", 10.0, records)
     finally:
         if main:
             signal.signal(signal.SIGTERM, term)
@@ -387,21 +387,35 @@ def _reap(procs) -> None:
                 break
 
 
-def _expect(conn, proc, kind: str, timeout: float):
-    """The next message of `kind` from a site process (its other fields)."""
+def _expect(conns: dict, procs: dict, kind: str, timeout: float, got: dict | None = None
+            ) -> dict:
+    """The next message of `kind` from each site process (its other fields), by role; the
+    first error any of them reports (or its death, or silence for `timeout` s) raises."""
+    got = {} if got is None else got
     end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if conn.poll(0.05):
-            try:
-                message = conn.recv()
-            except EOFError:
-                break
-            if message[0] == "error":
-                raise LoopbackError(message[1])
-            if message[0] == kind:
-                return message[1:]
-        elif not proc.is_alive():
-            break
+    while len(got) < len(procs):
+        waiting = [role for role in procs if role not in got]
+        remaining = end - time.monotonic()
+        if remaining <= 0:
+            _failed(procs[waiting[0]], kind, timeout)
+        ready = wait([conns[role] for role in waiting], min(0.05, remaining))
+        for role in waiting:
+            if conns[role] in ready:
+                try:
+                    message = conns[role].recv()
+                except EOFError:
+                    procs[role].join(STOP_S)
+                    _failed(procs[role], kind, timeout)
+                if message[0] == "error":
+                    raise LoopbackError(message[1])
+                if message[0] == kind:
+                    got[role] = message[1:]
+            elif not procs[role].is_alive() and not conns[role].poll():
+                _failed(procs[role], kind, timeout)
+    return got
+
+
+def _failed(proc, kind: str, timeout: float):
     code = proc.exitcode
     raise LoopbackError(f"the {proc.name.removeprefix('telepass-')} process "
                         + (f"exited with code {code}" if code is not None else

@@ -44,16 +44,19 @@ class InProcessChannel:
 
 
 def rehearse(scenario, tdpc: str | None = None, limits: Limits | None = None,
-             window: int = DEFAULT_WINDOW, inject=None) -> tuple[dict[str, np.ndarray], dict]:
+             window: int = DEFAULT_WINDOW, inject=None, key: bytes | None = None
+             ) -> tuple[dict[str, np.ndarray], dict]:
     """Step both sites over the scenario; (signals as `telepass.simulate` names them, info).
 
     info: the receivers' counters per site and the number of valid samples. `inject(k)`
     (tests): (datagrams to the master, to the slave) that arrive at sample k before the
-    channel's, as a hostile or broken sender would put them there.
+    channel's, as a hostile or broken sender would put them there. `key`: the session key
+    (None: a fresh one).
     """
     from telepass.channel import tables
 
-    master, slave = site_pair(scenario, tdpc, limits=limits or Limits(), window=window)
+    master, slave = site_pair(scenario, tdpc, limits=limits or Limits(), window=window,
+                              key=key)
     dev_m = SimulatedDevice.from_scenario(scenario, master=True)
     dev_s = SimulatedDevice.from_scenario(scenario, master=False)
     found = tables(scenario)
