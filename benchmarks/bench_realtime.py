@@ -2,6 +2,8 @@
 
     step: sense_into + command_into (the compiled calls)     target <= 20 us per call
     step: Site.sense + receive + command (with the codec)    printed
+    receiver: one datagram checked (HMAC tag), one held() lookup with the pending buffer
+      full of 10,000 far-future valid datagrams (at most MAX_PENDING kept)   printed
     loopback, 10 s of the paper scenario at 1 kHz, with and without real-time scheduling:
       p50 / p99 / max lateness per process                   target p99 <= 200 us with SCHED_FIFO
       packets lost (no injected loss)                        target 0
@@ -21,7 +23,8 @@ import time
 import numpy as np
 
 from telepass.loading import load_scenario
-from telepass.realtime import MasterSite, Measurement, SlaveSite
+from telepass.realtime import Measurement, site_pair
+from telepass.realtime.codec import Receiver, Sender, new_key
 from telepass.realtime.loopback import Settings, report, run_loopback
 from telepass.realtime.step import command_into, sense_into, state_row
 from telepass.sites import initial_state, site_parameters, site_row
@@ -51,7 +54,7 @@ def step_cost(calls: int) -> tuple[float, float, float]:
 
     sense_s = per_call(lambda: sense_into(row, state, meas, own))
     command_s = per_call(lambda: command_into(row, state, own, other, out))
-    m, s = MasterSite(sc), SlaveSite(sc)
+    m, s = site_pair(sc)  # one session key: the datagrams are accepted
     mm, ms = Measurement(0.01, 0.0, 1.0), Measurement(0.0, 0.0, 0.5)
 
     def sample() -> None:
@@ -63,6 +66,28 @@ def step_cost(calls: int) -> tuple[float, float, float]:
 
     whole = per_call(sample) / 2  # two sites per call
     return sense_s, command_s, whole
+
+
+def receiver_cost(calls: int) -> tuple[float, float, int]:
+    """Median seconds per receive (a valid datagram), per held() under a far-future flood, and
+    the pending buffer's size after the flood."""
+    key = new_key()
+    sender = Sender(key, history=20_000)
+    for k in range(20_000):
+        sender.record(k, (0.001 * k, 0.1, 2.0, 0.01, 0.0, 0.0, 0.0, 0.0))
+    flood = [sender.datagram(k, k) for k in range(10_000, 20_000)]
+    data = sender.datagram(5, 5)
+    r = Receiver((0.0,) * 8, key)
+    for d in flood:
+        r.receive(d)
+    t = time.perf_counter()
+    for _ in range(calls):
+        r.receive(data)  # stale after the first: checked in full all the same
+    receive_s = (time.perf_counter() - t) / calls
+    t = time.perf_counter()
+    for k in range(calls):
+        r.held(k % 5_000)
+    return receive_s, (time.perf_counter() - t) / calls, r.pending
 
 
 def loopback(duration: float, realtime: bool) -> dict:
@@ -85,13 +110,17 @@ def main() -> int:
     print(f"step: sense_into {sense_s * 1e6:.2f} us, command_into {command_s * 1e6:.2f} us per "
           f"call (target <= {STEP_TARGET * 1e6:.0f} us: {'met' if met else 'NOT met'}); a whole "
           f"site sample with the codec {whole * 1e6:.1f} us")
+    receive_s, held_s, pending = receiver_cost(args.calls)
+    print(f"receiver: {receive_s * 1e6:.2f} us per datagram checked; held() under a flood of "
+          f"10,000 far-future datagrams {held_s * 1e6:.2f} us ({pending} kept)")
     for realtime in (True, False):
         t = loopback(args.duration, realtime)
         rt = t["realtime_scheduling"]
         lat = ", ".join(f"{role} p50 {t[role]['p50_lateness_s'] * 1e6:.1f} / p99 "
                         f"{t[role]['p99_lateness_s'] * 1e6:.1f} / max "
                         f"{t[role]['max_lateness_s'] * 1e6:.0f} us, {t[role]['deadline_misses']}"
-                        " deadline misses" for role in ("master", "slave"))
+                        f" deadline misses, p99 command {t[role]['p99_command_s'] * 1e6:.0f} us"
+                        for role in ("master", "slave"))
         print(f"loopback {args.duration:g} s, real-time scheduling "
               f"{'on' if rt else 'off'} ({t['master']['scheduling']}): {lat}")
         p = t["packets"]

@@ -220,7 +220,7 @@ def _site_loop(scenario, master: bool, settings: Settings, conn) -> dict:
     v = np.zeros(n)
     F_port = np.zeros(n)
     sent_tick = np.full(n, -1, dtype=np.int64)  # tick at which packet i was sent, -1: never
-    sent_ns = np.zeros(n, dtype=np.int64)  # when its sendto returned
+    sent_ns = np.zeros(n, dtype=np.int64)  # when its send returned
     due: dict[int, list[int]] = {}
     dropped = 0
     budget = int(settings.exchange_budget * period)
@@ -285,7 +285,7 @@ def _site_loop(scenario, master: bool, settings: Settings, conn) -> dict:
             raise LoopbackError(f"the {'slave' if master else 'master'} process sent nothing for "
                                 f"{settings.peer_timeout:g} s (at sample {k}): it crashed or "
                                 "stopped")
-    # what is in the socket now was sent before this instant (loopback's sendto delivers at
+    # what is in the socket now was sent before this instant (loopback's send delivers at
     # once): it counts as received; what the other sends later was in flight at the stop
     drained = monotonic_ns()
     while True:
