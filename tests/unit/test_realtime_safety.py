@@ -417,3 +417,13 @@ def test_bad_watchdog_and_peer_timeout_are_one_line(args, word, tmp_path):
     result = runner.invoke(app, ["loopback", "free-space", "--out", str(tmp_path / "x"), *args])
     assert result.exit_code == 2
     assert word in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_reaping_skips_a_process_that_never_started():
+    import multiprocessing as mp
+
+    from telepass.realtime.loopback import _reap
+
+    never = mp.get_context("spawn").Process(target=print)
+    _reap([never])  # a start that failed: the cleanup must not raise over the real error
+    assert never.pid is None

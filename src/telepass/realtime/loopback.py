@@ -64,6 +64,7 @@ from telepass.realtime.site import Limits, Site
 SPIN_NS = 200_000  # sleep to this much before a deadline, then spin
 HOST = "127.0.0.1"
 START_DELAY_NS = 300_000_000  # from the go to sample 0: both loops are waiting by then
+RECEIVE_BUFFER = 4 << 20  # bytes
 STOP_S = 2.0  # s a site has to stop (each of join, terminate, kill)
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 _PR_SET_PDEATHSIG = 1
@@ -192,6 +193,8 @@ def _site_loop(scenario, master: bool, settings: Settings, conn) -> dict:
     arrival = _arrival_table(scenario, master)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind((HOST, 0))
+    # room for a stalled loop's backlog (the kernel caps it at net.core.rmem_max)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER)
     sock.setblocking(False)
     size = datagram_bytes(settings.window) + 64
     # warm up the compiled functions on copies (not the run's site and device)
@@ -379,6 +382,8 @@ def _send(conn, message) -> None:
 def _reap(procs) -> None:
     """Each process joined within STOP_S, else terminated, else killed (a stopped one too)."""
     for p in procs:
+        if p.pid is None:
+            continue  # never started
         for end in (None, p.terminate, p.kill):
             if end is not None:
                 end()
@@ -403,7 +408,7 @@ def _expect(conns: dict, procs: dict, kind: str, timeout: float, got: dict | Non
             if conns[role] in ready:
                 try:
                     message = conns[role].recv()
-                except EOFError:
+                except (EOFError, OSError):
                     procs[role].join(STOP_S)
                     _failed(procs[role], kind, timeout)
                 if message[0] == "error":
