@@ -23,6 +23,7 @@ import time
 import numpy as np
 
 from telepass.config.loading import load_scenario
+from telepass.config.presets import resolve
 from telepass.realtime import Measurement, site_pair
 from telepass.realtime.codec import Receiver, Sender, new_key
 from telepass.realtime.loopback import Settings, report, run_loopback

@@ -106,9 +106,9 @@ def replay(scenario, tdpc: str | None, received_f: np.ndarray, received_b: np.nd
     the scenario's). A shorter pattern (a run stopped early) is replayed over the whole
     scenario, holding its last packets, and cut: the kernel is causal, so its first samples
     are those of the short run (and no stiffness segment has to be left out)."""
+    from telepass.config.presets import resolve
     from telepass.sim.loop import run_sites
     from telepass.sim.simulate import site_inputs
-    from telepass.sim.tdpc import resolve
 
     n, total = len(received_f), scenario.n_samples + 1
     if n > total:

@@ -156,7 +156,7 @@ class Site:
     def from_scenario(cls, scenario, master: bool, tdpc: str | None = None,
                       limits: Limits = Limits(), window: int = DEFAULT_WINDOW,
                       key: bytes | None = None) -> Site:
-        from telepass.sim.tdpc import resolve
+        from telepass.config.presets import resolve
 
         options = resolve(scenario.tdpc, tdpc)
         params = site_parameters(scenario, options)[0 if master else 1]
