@@ -47,6 +47,8 @@ def test_loopback_run_replays_through_the_offline_kernel():
         assert timing[role]["samples"] == n
         assert isinstance(timing[role]["realtime_scheduling"], bool)
         assert timing[role]["scheduling"]
+        errors = timing[role]["socket_errors"]  # counted, not swallowed
+        assert set(errors) == {"send", "receive"} and min(errors.values()) >= 0
     assert series["F_m"].size == n and np.isfinite(series["lateness_m"]).all()
 
 

@@ -80,7 +80,8 @@ class Settings:
     realtime: bool = True  # ask for SCHED_FIFO + mlockall
     exchange_budget: float = 0.4  # of a period: the longest wait for the other's datagram
     peer_timeout: float = 1.0  # s of silence from the other process: it is lost
-    watchdog: float | None = None  # s, the sites' watchdog (None: the channel's delay + 0.5 s)
+    # s, the sites' watchdog (None: the other way's delay + 4 jitter + 0.5 s)
+    watchdog: float | None = None
     window: int = DEFAULT_WINDOW
     fault: str | None = None  # tests: "slave-crash" / "slave-error" (an exception) mid-run
 
@@ -121,8 +122,8 @@ def realtime_scheduling(cpu: int | None) -> tuple[bool, str]:
         try:
             os.sched_setaffinity(0, {cpu})
             notes.append(f"CPU {cpu}")
-        except OSError:
-            pass
+        except OSError as exc:
+            notes.append(f"CPU {cpu} refused ({exc.strerror or exc})")
     return True, ", ".join(notes)
 
 
@@ -226,6 +227,7 @@ def _site_loop(scenario, master: bool, settings: Settings, conn) -> dict:
     sent_ns = np.zeros(n, dtype=np.int64)  # when its send returned
     due: dict[int, list[int]] = {}
     dropped = 0
+    send_errors = recv_errors = 0  # socket errors: counted, the loop goes on
     budget = int(settings.exchange_budget * period)
     timeout_ns = None if math.isinf(settings.peer_timeout) else int(settings.peer_timeout * 1e9)
     receiver = site.receiver
@@ -259,8 +261,8 @@ def _site_loop(scenario, master: bool, settings: Settings, conn) -> dict:
                     sent_ns[sample] = monotonic_ns()
             else:
                 sock.send(site.sender.datagram(None, k))
-        except OSError:
-            pass  # the peer's port is gone (it stopped): the silence below tells
+        except OSError:  # the peer's port is gone (it stopped): the silence below tells
+            send_errors += 1
         end = deadline + budget
         while True:
             try:
@@ -274,7 +276,8 @@ def _site_loop(scenario, master: bool, settings: Settings, conn) -> dict:
                     break
                 select.select([sock], [], [], (end - now) / 1e9)
                 continue
-            except OSError:
+            except OSError:  # e.g. the peer's port refused an earlier datagram (ICMP)
+                recv_errors += 1
                 continue
             last_heard = monotonic_ns()
             site.receive(data)
@@ -306,6 +309,7 @@ def _site_loop(scenario, master: bool, settings: Settings, conn) -> dict:
             "sent_tick": sent_tick, "sent_ns": sent_ns, "drained_ns": drained,
             "arrived": np.array(receiver.arrived, dtype=np.int64),
             "dropped_by_channel": dropped, "receiver": receiver.counters(),
+            "socket_errors": {"send": send_errors, "receive": recv_errors},
             "realtime": rt, "scheduling": rt_note, "t0": t0,
             "safety": {"watchdog": events.watchdog, "velocity": events.velocity,
                        "nonfinite": events.nonfinite, "force_limited": events.force_limited,
@@ -444,7 +448,8 @@ def _site_timing(r: dict, period_s: float, n: int) -> dict:
             "p99_command_s": percentile(busy, 99),
             "achieved_rate_hz": (done - 1) / span if done > 1 and span > 0 else math.nan,
             "realtime_scheduling": bool(r["realtime"]), "scheduling": r["scheduling"],
-            "watchdog_s": r["watchdog_s"], "safety": r["safety"], "receiver": r["receiver"]}
+            "watchdog_s": r["watchdog_s"], "safety": r["safety"], "receiver": r["receiver"],
+            "socket_errors": r["socket_errors"]}
 
 
 def _direction(sender: dict, receiver: dict) -> dict:
