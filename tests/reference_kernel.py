@@ -12,8 +12,8 @@ from numba import njit
 
 from telepass.config.presets import TdpcOptions, dissipation_code, energy_scale, max_damping
 from telepass.config.schema import Scenario
-from telepass.controllers.apply import controller_forces
 from telepass.controllers.gains import gain_matrix
+from telepass.sim.jit import JIT
 from telepass.sim.plant import DIVERGENCE_LIMIT, N_STATE, Plant, _port_forces, _rk4_period
 from telepass.sim.setpoints import setpoint_parameters, setpoint_stage, setpoint_table
 from telepass.sim.signals import (
@@ -43,6 +43,18 @@ from telepass.sim.tdpc import (
 )
 
 VELOCITY_BACKWARD, VELOCITY_MEASURED = 0, 1  # velocity_mode: backward difference, true
+
+
+@njit(**JIT)
+def controller_forces(G, q_m: float, q_s: float, v_m: float, v_s: float, F_h: float, F_e: float):
+    """Actuator commands (F_m, F_s) = G y at one sample, G a 2x6 gain matrix
+    (`telepass.controllers.gains.gain_matrix`) on y = (q_m, q_s, v_m, v_s, F_h, F_e): the one
+    controller of this kernel (the library's sites apply a row each, `telepass.sim.sites`)."""
+    F_m = G[0, 0] * q_m + G[0, 1] * q_s + G[0, 2] * v_m + G[0, 3] * v_s
+    F_m += G[0, 4] * F_h + G[0, 5] * F_e
+    F_s = G[1, 0] * q_m + G[1, 1] * q_s + G[1, 2] * v_m + G[1, 3] * v_s
+    F_s += G[1, 4] * F_h + G[1, 5] * F_e
+    return F_m, F_s
 
 
 @njit(cache=True, inline="always")

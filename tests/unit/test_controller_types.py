@@ -7,14 +7,15 @@ import json
 import numpy as np
 import pytest
 from tests.oracle import simulate_slowly
+from tests.reference_kernel import controller_forces
 
 import telepass
 from telepass.analysis.design import design_report, has_closed_form
 from telepass.analysis.twoport import Chain, hybrid
 from telepass.config.schema import PD, Controller, FourChannelBlocks
-from telepass.controllers.apply import controller_forces
-from telepass.controllers.four_channel import four_channel_hybrid, lawrence_hybrid
-from telepass.controllers.gains import four_channel_blocks, gain_matrix
+from telepass.controllers.four_channel import four_channel_blocks
+from telepass.controllers.gains import gain_matrix
+from telepass.controllers.lawrence import four_channel_hybrid, lawrence_hybrid
 
 PF = Controller(type="position-force", kp=4000.0, kv=80.0, position_scale=0.75, force_scale=0.5)
 Y = (0.1, 0.07, 0.4, 0.2, 7.7, 3.0)  # q_m, q_s, v_m, v_s, F_h, F_e

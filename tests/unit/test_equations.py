@@ -2,10 +2,11 @@
 
 import numpy as np
 import pytest
+from tests.reference_kernel import controller_forces
 
 from telepass.config.presets import ALWAYS, NEVER, WHEN_NEGATIVE
 from telepass.config.schema import Controller
-from telepass.controllers.apply import controller_forces, gain_matrix
+from telepass.controllers.gains import gain_matrix
 from telepass.sim.models import device_acceleration
 from telepass.sim.tdpc import (
     actuator_energy,

@@ -18,7 +18,8 @@ from telepass.analysis.sampled_passivity import sampled_passivity
 from telepass.analysis.search import chain_with_mu_lambda, largest_passing, search_margin
 from telepass.analysis.twoport import MODELS, Chain, channel_delays, channel_report
 from telepass.config.schema import Scenario
-from telepass.controllers.gains import gain_matrix
+from telepass.controllers import position_force
+from telepass.controllers.gains import gain_matrix, state_space
 from telepass.errors import ScenarioError
 
 HUGE_STIFFNESS = 1e12  # N/m: a design passing here is taken as guaranteed for every stiffness
@@ -106,8 +107,8 @@ def has_closed_form(scenario: Scenario) -> bool:
     type whose gain matrix is P-F's of the same parameters, and no constant channel delay:
     eq. 6 is the undelayed chain's)."""
     c = scenario.controller
-    pf = c.model_copy(update={"type": "position-force", "gains": None, "blocks": None})
-    return (c.type != "state-space" and np.array_equal(gain_matrix(c), gain_matrix(pf))
+    return (state_space(c) is None
+            and np.array_equal(gain_matrix(c), position_force.gain_matrix(c))
             and c.kp > 0
             and channel_delays(scenario) == (0.0, 0.0))
 

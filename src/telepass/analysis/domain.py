@@ -28,8 +28,9 @@ MAX_REGISTER_STATES = 400  # sampled model: P-F 400 samples of round trip (0.4 s
 
 def _gain_key(scenario: Scenario) -> str:
     """The key to blame for a gain of a type not built from kp, kv, mu, lam alone."""
-    return {"gain-matrix": "controller.gains", "state-space": "controller.D"}.get(
-        scenario.controller.type, "controller.blocks")
+    from telepass.controllers import registry
+
+    return registry.of(scenario.controller).gain_key(scenario.controller) or "controller.type"
 
 
 def _matrix_rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
@@ -51,10 +52,12 @@ def _matrix_rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
 
 def rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
     """The chain's rates (rad/s), each with the fields it is made of."""
+    from telepass.controllers import registry
+
     m, s, c = scenario.master, scenario.slave, scenario.controller
     mu, lam = c.position_scale, c.force_scale
-    if c.type in ("gain-matrix", "state-space") or (c.type == "four-channel"
-                                                     and c.blocks is not None):
+    kind = registry.of(c)
+    if kind.gain_key(c) is not None:  # not built from kp, kv, mu, lam: read the matrix
         return [(m.damping / m.mass, {"master.damping": m.damping, "master.mass": m.mass}),
                 (s.damping / s.mass, {"slave.damping": s.damping, "slave.mass": s.mass}),
                 *_matrix_rates(scenario)]
@@ -66,7 +69,7 @@ def rates(scenario: Scenario) -> list[tuple[float, dict[str, float]]]:
                                        "slave.mass": s.mass}),
         (m.damping / m.mass, {"master.damping": m.damping, "master.mass": m.mass}),
     ]
-    if c.type != "position-force":  # F_m = -lam F_s: the slave's PD acts on the master
+    if kind.master_pd:  # F_m = -lam F_s: the slave's PD acts on the master
         out += [
             (math.sqrt(lam * c.kp * mu / m.mass), {"controller.force_scale": lam,
                                                    "controller.kp": c.kp,
@@ -158,18 +161,19 @@ def _check_operator_force(scenario: Scenario, source: str) -> None:
     """A slave command on F_h over a delayed channel: the open two-port's poles (v_m imposed)
     then need the master's delayed held command, which the models do not carry."""
     from telepass.analysis.twoport import channel_delays
-    from telepass.controllers.gains import gain_matrix
+    from telepass.controllers import registry
+    from telepass.controllers.gains import gain_matrix, state_space
 
+    c = scenario.controller
     if channel_delays(scenario) == (0.0, 0.0):
         return
-    if scenario.controller.type == "state-space":
+    if state_space(c) is not None:
         raise ScenarioError(source, "channel.delay", "the frequency-domain models of a "
-                            "state-space controller are undelayed (each site's copy of its state "
+                            f"{c.type} controller are undelayed (each site's copy of its state "
                             "sees different inputs over a delay); analyse without the delay")
-    if gain_matrix(scenario.controller)[1, 4] == 0.0:
+    if gain_matrix(c)[1, 4] == 0.0:
         return
-    key = {"four-channel": "controller.blocks.c3", "gain-matrix": "controller.gains"}.get(
-        scenario.controller.type, "controller.type")
-    raise ScenarioError(source, key, "the slave's command uses the operator force F_h over a "
-                        "delayed channel, which the frequency-domain poles do not model (set "
-                        "it to 0, or analyse without the delay)")
+    raise ScenarioError(source, registry.of(c).operator_force_key, "the slave's command uses "
+                        "the operator force F_h over a delayed channel, which the "
+                        "frequency-domain poles do not model (set it to 0, or analyse without "
+                        "the delay)")

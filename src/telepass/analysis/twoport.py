@@ -1,5 +1,5 @@
 """Two-port of the chain master + controller + slave, from the same gain matrix that drives the
-simulation (`telepass.controllers.apply.gain_matrix`), in one of two models:
+simulation (`telepass.controllers.gains.gain_matrix`), in one of two models:
 
 - ``continuous`` (the paper's): every controller term in continuous time, v = s q;
 - ``sampled`` (what the kernel runs): the devices stay continuous, each measurement the

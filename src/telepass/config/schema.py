@@ -10,7 +10,15 @@ import math
 import unicodedata
 from typing import Annotated, Literal, get_args
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+from pydantic import AfterValidator, BeforeValidator, Field, model_validator
+from pydantic_core import PydanticCustomError
+
+from telepass.config.strict import Strict as _Strict
+from telepass.controllers import registry
+
+# the four-channel blocks and the gain sizes, also importable from here (their first home)
+from telepass.controllers.four_channel import PD, FourChannelBlocks  # noqa: F401
+from telepass.controllers.kind import GAIN_ROW, MAX_ORDER  # noqa: F401
 
 
 def _invertible(value: float) -> float:
@@ -53,10 +61,6 @@ PRESET_NAMES: tuple[str, ...] = get_args(Preset)  # `telepass.config.presets.PRE
 Dissipation = Literal["always", "when-negative", "never"]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
-
-
 class Device(_Strict):
     """A 1-DOF rigid body with viscous friction, eq. (1)."""
 
@@ -65,62 +69,39 @@ class Device(_Strict):
     initial_position: float = 0.0  # m
 
 
-class PD(_Strict):
-    """A PD-type block of the four-channel controller, C(s) = kv + kp / s on a velocity: force
-    kp q + kv v on the measured position q and velocity v."""
-
-    kp: float = 0.0  # N/m
-    kv: float = 0.0  # Ns/m
-
-
-class FourChannelBlocks(_Strict):
-    """The blocks of Lawrence's (1993) four-channel controller (`telepass.controllers.gains`); each
-    one left
-    out takes its default from `kp`, `kv`, `position_scale`, `force_scale`."""
-
-    cm: PD | None = None  # master's local position controller
-    cs: PD | None = None  # slave's local position controller
-    c1: PD | None = None  # master velocity -> slave force
-    c4: PD | None = None  # slave velocity -> master force (sign as Lawrence's: F_m = -C4 v_s)
-    c2: float | None = None  # environment force F_e -> master force
-    c3: float | None = None  # operator force F_h -> slave force
-    c5: float | None = None  # local force feedback at the slave (F_e)
-    c6: float | None = None  # local force feedback at the master (F_h)
+# A controller's `type` is one of `telepass.controllers.registry.names()`, checked when the
+# scenario is validated (a type registered after import counts), with pydantic's own words.
+def _known_type(value: object) -> object:
+    names = registry.names()
+    if value not in names:
+        expected = ", ".join(repr(name) for name in names[:-1]) + f" or {names[-1]!r}"
+        raise PydanticCustomError("literal_error", "Input should be {expected}",
+                                  {"expected": expected})
+    return value
 
 
-ControllerType = Literal["position-force", "position-position", "position-position-reflected",
-                         "four-channel", "gain-matrix", "state-space"]
-CONTROLLER_TYPES: tuple[str, ...] = get_args(ControllerType)
-GAIN_ROW = 6  # (q_m, q_s, v_m, v_s, F_h, F_e)
-MAX_ORDER = 4  # states of a state-space controller (each site keeps a copy, in registers)
+ControllerType = Annotated[str, BeforeValidator(_known_type)]
 Matrix = list[list[float]]
 
 
-def _shape(name: str, value: Matrix | None, rows: int, cols: int) -> None:
-    if value is None:
-        raise ValueError(f"{name}: required by type 'state-space' (x(k+1) = A x + B y, "
-                         "(F_m, F_s) = C x + D y)")
-    if len(value) != rows or any(len(row) != cols for row in value):
-        raise ValueError(f"{name}: must be {rows} rows of {cols} numbers (got {len(value)} rows "
-                         f"of {[len(r) for r in value]})")
-
-
 class Controller(_Strict):
-    """A bilateral controller; `telepass.controllers.apply` turns it into gains.
+    """A bilateral controller: `type` selects its module (`telepass.controllers.registry`),
+    which builds its gains and checks the keys of its own; the others are refused.
 
     `kp`, `kv`, `position_scale`, `force_scale` are the built-in controllers' parameters; the
     scales are also the chain's ideal (eq. 13) and the energy scaling (eq. 15) of every type.
     """
 
-    type: ControllerType = "position-force"
+    type: ControllerType = registry.DEFAULT
     kp: NonNegative  # N/m
     kv: NonNegative  # Ns/m
     position_scale: Annotated[float, Field(gt=0), AfterValidator(_invertible)]  # mu; lam/mu
     force_scale: Positive  # lam
-    gains: list[list[float]] | None = None  # gain-matrix: rows (F_m, F_s), columns GAIN_ROW
-    blocks: FourChannelBlocks | None = None  # four-channel: blocks set one by one
-    # state-space, discrete at the sample rate, on y = GAIN_ROW: x(k+1) = A x(k) + B y(k),
-    # (F_m, F_s) = C x(k) + D y(k); n = len(A) states, 1 <= n <= MAX_ORDER
+    # the keys of one type each (`telepass.controllers.registry.owner`)
+    gains: Matrix | None = None  # `controllers.gain_matrix`: rows (F_m, F_s), columns GAIN_ROW
+    blocks: FourChannelBlocks | None = None  # `controllers.four_channel`: blocks one by one
+    # `controllers.state_space`, discrete at the sample rate, on y = GAIN_ROW:
+    # x(k+1) = A x(k) + B y(k), (F_m, F_s) = C x(k) + D y(k); 1 <= len(A) <= MAX_ORDER
     A: Matrix | None = None
     B: Matrix | None = None
     C: Matrix | None = None
@@ -128,32 +109,12 @@ class Controller(_Strict):
 
     @model_validator(mode="after")
     def _keys_of_its_type(self) -> Controller:
-        if self.type == "gain-matrix":
-            if self.gains is None:
-                raise ValueError("gains: required by type 'gain-matrix' (two rows of six: "
-                                 "F_m and F_s on q_m, q_s, v_m, v_s, F_h, F_e)")
-            if len(self.gains) != 2 or any(len(row) != GAIN_ROW for row in self.gains):
-                raise ValueError(f"gains: must be two rows of six numbers (got "
-                                 f"{len(self.gains)} rows of {[len(r) for r in self.gains]})")
-            if not all(math.isfinite(g) for row in self.gains for g in row):
-                raise ValueError("gains: must be finite numbers")
-        elif self.gains is not None:
-            raise ValueError(f"gains: only for type 'gain-matrix' (this is {self.type!r})")
-        if self.blocks is not None and self.type != "four-channel":
-            raise ValueError(f"blocks: only for type 'four-channel' (this is {self.type!r})")
-        if self.type == "state-space":
-            n = len(self.A) if self.A else 0
-            if self.A is not None and not 1 <= n <= MAX_ORDER:
-                raise ValueError(f"A: a state-space controller has 1 to {MAX_ORDER} states "
-                                 f"(got {n})")
-            for name, rows, cols in (("A", n, n), ("B", n, GAIN_ROW), ("C", 2, n),
-                                     ("D", 2, GAIN_ROW)):
-                _shape(name, getattr(self, name), rows, cols)
-        else:
-            for name in ("A", "B", "C", "D"):
-                if getattr(self, name) is not None:
-                    raise ValueError(f"{name}: only for type 'state-space' (this is "
-                                     f"{self.type!r})")
+        kind = registry.of(self)
+        for key in type(self).model_fields:
+            owner = registry.owner(key)
+            if owner is not None and owner is not kind and getattr(self, key) is not None:
+                raise ValueError(f"{key}: only for type {owner.name!r} (this is {self.type!r})")
+        kind.validate(self)
         return self
 
 

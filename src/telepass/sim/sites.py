@@ -235,6 +235,7 @@ def state_update(A, B, x, y):
 def site_parameters(scenario, options) -> tuple[SiteParams, SiteParams]:
     """The master's and the slave's `SiteParams` of a scenario run with TDPC `options`."""
     from telepass.config.presets import dissipation_code, energy_scale, max_damping
+    from telepass.controllers import registry
     from telepass.controllers.gains import gain_matrix
 
     G = gain_matrix(scenario.controller)
@@ -242,11 +243,11 @@ def site_parameters(scenario, options) -> tuple[SiteParams, SiteParams]:
     T = 1.0 / float(scenario.sample_rate)
     sensitivity = float(G[1, 0] * T + G[1, 2])  # the slave row on the master's motion
     ss = state_space_rows(scenario.controller)
-    if options.per_port and ss is not None:
+    refusal = registry.of(scenario.controller).no_per_port
+    if options.per_port and refusal is not None:
         raise ScenarioError(f"scenario '{scenario.name}'", "controller.type",
-                            f"'state-space' has no site split for the per-port preset "
-                            f"{options.preset!r}: the slave's reference correction does not "
-                            "reach its state")
+                            f"{scenario.controller.type!r} has no site split for the per-port "
+                            f"preset {options.preset!r}: {refusal}")
     if options.per_port and sensitivity == 0.0:
         raise ScenarioError(f"scenario '{scenario.name}'", "controller.type",
                             f"{scenario.controller.type!r} has no site split for the per-port "
