@@ -22,6 +22,7 @@ from rich.progress import (
 from rich.text import Text
 from typer.core import TyperGroup
 
+from telepass.controllers import registry
 from telepass.errors import ScenarioError
 
 # Each command imports what it needs (numpy, pydantic, numba, scipy, matplotlib, dask) when it
@@ -45,7 +46,8 @@ FORMATS = ("png", "svg", "pdf")
 
 
 SetOption = Annotated[list[str] | None, typer.Option(
-    "--set", help="Override a scenario field, e.g. controller.kp=3000 (repeatable).")]
+    "--set", help="Override a scenario field, e.g. controller.kp=3000 (repeatable); "
+                  f"controller.type is one of {', '.join(registry.names())}.")]
 
 
 ModelOption = Annotated[str, typer.Option(

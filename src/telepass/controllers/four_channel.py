@@ -48,7 +48,8 @@ def four_channel_blocks(controller) -> dict:
 
     PD blocks (C = kv + kp/s on a velocity) as `PD`, force blocks as floats. The defaults are
     the practical four-channel controller of Hashtrudi-Zaad and Salcudean (2001) scaled by
-    (mu, lam): the position-position coupling of the same kp, kv, C_s = kv + kp/s,
+    (mu, lam): the coupling of `telepass.controllers.position_position` with the same kp, kv,
+    C_s = kv + kp/s,
     C1 = mu C_s, C_m = lam mu C_s, C4 = -lam C_s, and the two force channels that meet
     Lawrence's force conditions for the scaled ideal (v_s = mu v_m, F_h = -lam F_e):
     C2 = lam (1 + C6), C3 = (1 + C5) / lam, with C5 = C6 = 0.

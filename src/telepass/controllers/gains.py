@@ -59,7 +59,7 @@ def scaled_controller(controller, force_scale: float):
     """`controller` with the force scale lam set to `force_scale` (the mu*lam searches of the
     frequency-domain design and of `complementarity`).
 
-    A type built from its parameters (and the four-channel defaults) is recomputed from them;
+    A type built from its parameters (and the default four-channel blocks) is recomputed from them;
     blocks set one by one do not change. A type with gains of its own scales its master row
     (`ControllerType.scaled`), whose entries the built-in types all make proportional to lam,
     by `force_scale / force_scale` of the scenario: equal to the built-in's matrix, equal

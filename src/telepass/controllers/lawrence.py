@@ -1,5 +1,5 @@
 """Lawrence's (1993) four-channel two-port in closed form (research notes D.1), a check on the
-gain-matrix two-port of `telepass.controllers.four_channel` (tests compare the two).
+two-port of the gain matrix of `telepass.controllers.four_channel` (tests compare the two).
 
 Lawrence writes the chain with f_e, the force the slave applies to the environment; telepass's
 F_e is the environment's force on the slave, F_e = -f_e (eq. 1). With Z_m = M_m s + B_m,
