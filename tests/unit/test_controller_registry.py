@@ -4,6 +4,7 @@ simulated and designed with no other edit, and each type's name is written only 
 module and in the registry."""
 
 import ast
+import importlib
 import json
 import pathlib
 
@@ -13,19 +14,12 @@ from tests import damper_coupling
 
 import telepass
 from telepass.analysis.design import design_report
-from telepass.controllers import (
-    four_channel,
-    gain_matrix,
-    position_force,
-    position_position,
-    position_position_reflected,
-    registry,
-    state_space,
-)
+from telepass.controllers import gain_matrix, position_force, registry
 from telepass.controllers.gains import gain_matrix as gains_of
 
-MODULES = (position_force, position_position, position_position_reflected, four_channel,
-           gain_matrix, state_space)
+# each built-in type's module, found from the registry (a new built-in needs no edit here)
+MODULES = tuple(importlib.import_module(registry.get(name).gain_matrix.__module__)
+                for name in registry.BUILT_IN)
 SRC = pathlib.Path(telepass.__file__).parent
 SHORT = {"duration": 0.6, "environment.segments.1.start": 0.3, "human.stiffness": 400.0,
          "human.setpoint": {"type": "constant", "position": -0.3}}
@@ -42,6 +36,7 @@ def damper():
 def test_the_built_in_names_are_their_modules():
     assert registry.BUILT_IN == tuple(module.NAME for module in MODULES)
     assert all(registry.get(module.NAME) is module.TYPE for module in MODULES)
+    assert len({module.__file__ for module in MODULES}) == len(MODULES)  # one module each
     assert registry.DEFAULT == position_force.NAME
     sc = telepass.load_scenario("paper")
     assert type(sc.controller).model_fields["type"].default == registry.DEFAULT
