@@ -1,6 +1,6 @@
 """What a controller type is made of: the record each type's module fills in, and the
-measurement and command order every gain matrix uses (numpy only, no schema: the schema
-reads the types through `telepass.controllers.registry`).
+measurement and command order every gain matrix uses (no schema: the schema reads the types
+through `telepass.controllers.registry`).
 
 A controller maps the sampled measurements ``y = MEASUREMENTS`` to the commands
 ``(F_m, F_s) = G y``, G a 2x6 gain matrix (rows `COMMANDS`); a type with a state of its own
@@ -23,20 +23,12 @@ GAIN_ROW = len(MEASUREMENTS)
 MAX_ORDER = 4
 
 
-def _no_check(controller: Any) -> None:
-    return None
-
-
-def _stateless(controller: Any) -> None:
+def _none(controller: Any) -> None:
     return None
 
 
 def _built_from_lam(controller: Any, ratio: float) -> dict:
     return {}
-
-
-def _from_parameters(controller: Any) -> str | None:
-    return None
 
 
 @dataclass(frozen=True)
@@ -52,12 +44,14 @@ class ControllerType:
     gain_matrix: Callable[[Any], list]
     keys: tuple[str, ...] = ()  # its own [controller] keys; the schema refuses them elsewhere
     # (controller) -> None, or ValueError("key: problem") for its own keys' values
-    validate: Callable[[Any], None] = _no_check
+    validate: Callable[[Any], None] = _none
     # (controller) -> (A, B, C, D) as rows, of a type with a state of its own; None: static.
-    # Site split: each site applies its row of G (and of C, on its own copy of x); the
-    # frequency-domain models substitute v = s q in G, or K(z) = C (zI - A)^-1 B + D at
-    # z = e^{sT} for a state (`telepass.controllers.gains.transfer`).
-    state_space: Callable[[Any], tuple | None] = _stateless
+    # Site split (`telepass.sim.sites`): each site applies its row of G (and of C, on its own
+    # copy of x, updated from its own view of y); what its row reads of the other site's
+    # measurements (the master's of q_s, v_s, F_e, the slave's of q_m, v_m, F_h) comes in the
+    # newest packet received. The frequency-domain models substitute v = s q in G, or
+    # K(z) = C (zI - A)^-1 B + D at z = e^{sT} for a state (`telepass.controllers.gains.transfer`).
+    state_space: Callable[[Any], tuple | None] = _none
     # Why the per-port presets cannot split it between the sites (None: they can, when its
     # slave row follows the master)
     no_per_port: str | None = None
@@ -66,7 +60,7 @@ class ControllerType:
     scaled: Callable[[Any, float], dict] = _built_from_lam
     # (controller) -> the key to blame for gains not built from kp, kv, mu, lam (None: built
     # from them, and the frequency-domain checks name those fields)
-    gain_key: Callable[[Any], str | None] = _from_parameters
+    gain_key: Callable[[Any], str | None] = _none
     # the key that sets the slave's gain on the operator force F_h (refused over a delay)
     operator_force_key: str = "controller.type"
     # the master's command carries the slave's PD scaled by lam (F_m = -lam F_s): its rates

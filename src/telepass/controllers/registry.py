@@ -6,7 +6,8 @@ here. A new type is a new module and a line in `BUILT_IN` and `_built_in` (or `r
 test does).
 
 The names are listed here as well as in their modules (a test checks they agree), so that
-`names()` imports none of the types: `telepass --help` lists them without loading numpy.
+`names()` imports none of the types: `telepass --help` lists them without loading pydantic
+(the four-channel blocks are a pydantic model).
 """
 
 from __future__ import annotations
