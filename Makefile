@@ -37,6 +37,9 @@ bench: $(VENV)/.installed
 clean: clean-cache
 	rm -rf $(VENV) telepass-out
 
-# numba's cache checks only the cached function's own file, not what it calls.
+# Compiled code is cached per hash of its sources (src/telepass/sim/cachekey.py), so an edit
+# is always compiled: this frees the directories of older sources (and numba's own
+# per-file caches, as the tests' reference kernel has).
 clean-cache:
-	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
+	rm -rf src/telepass/__pycache__/telepass-numba-* "$${XDG_CACHE_HOME:-$$HOME/.cache}/telepass"
+	find src tests -name '*.nbi' -delete -o -name '*.nbc' -delete

@@ -28,6 +28,7 @@ from typing import NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numba import njit
 
+from telepass.sim.jit import JIT
 from telepass.sim.plant import DIVERGENCE_LIMIT, N_STATE, Plant, _port_forces, _rk4_period
 from telepass.sim.setpoints import setpoint_stage
 
@@ -61,25 +62,25 @@ def monotonic_ns() -> int:
     return time.clock_gettime_ns(time.CLOCK_MONOTONIC)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _plant(f, human, starts, stiffnesses):
     return Plant(f[0], f[1], f[2], f[3], f[4], f[5], human, f[6], f[7], starts, stiffnesses)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _read(x, xd, k, rate, f, human, starts, stiffnesses, out):
     plant = _plant(f, human, starts, stiffnesses)
     F_h, F_e = _port_forces(k / rate, x[0], x[1], x[2], x[3], plant, xd[0], xd[1])
     out[0], out[1] = F_h, F_e
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _advance(x, xd, k, n_sub, rate, f, human, starts, stiffnesses, sp, F_m, F_s):
     plant = _plant(f, human, starts, stiffnesses)
     xd[0], xd[1] = _rk4_period(k, 1.0 / rate, n_sub, x, plant, sp, rate, xd[0], xd[1], F_m, F_s)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _start(xd, sp, human, n_sub, rate):
     xd[0], xd[1] = setpoint_stage(sp, human, 0, n_sub, rate)
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from telepass.sim.jit import JIT
 from telepass.sim.sites import Packet, SiteState, command, sense, site_from_row, site_row
 
 N_XC = len(SiteState._field_defaults["xc"])  # the controller state: MAX_ORDER floats
@@ -40,18 +41,18 @@ def state_of(row: np.ndarray) -> SiteState:
     return SiteState(*values, tuple(float(v) for v in row[STATE_FIELDS - N_XC:]))
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def _state(r):
     return SiteState(r[0], r[1], r[2], r[3], r[4] != 0.0, r[5], r[6], r[7], r[8], r[9], r[10],
                      r[11], r[12], r[13], (r[14], r[15], r[16], r[17]))
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def _packet(r):
     return Packet(r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7])
 
 
-@njit(cache=True)
+@njit(**JIT)
 def sense_into(params, state, measurement, packet):
     """Phase 1 (`telepass.sim.sites.sense`): this sample's packet into `packet`."""
     p = site_from_row(params)
@@ -61,7 +62,7 @@ def sense_into(params, state, measurement, packet):
     packet[4], packet[5], packet[6], packet[7] = pk.dK, pk.dR, pk.E_in, pk.E_need
 
 
-@njit(cache=True)
+@njit(**JIT)
 def command_into(params, state, own, other, out):
     """Phase 2 (`telepass.sim.sites.command`): `state` in place, (F, F_pas, F_held) into `out`."""
     p = site_from_row(params)

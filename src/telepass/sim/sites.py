@@ -216,7 +216,7 @@ def command(p, s, own, other):
     return state, F, F_pas
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def _row(M, i, n, v):
     """Row i of the row-major matrix M (n columns) times the n-tuple v."""
     acc = 0.0
@@ -225,7 +225,7 @@ def _row(M, i, n, v):
     return acc
 
 
-@njit(cache=True)
+@njit(**JIT)
 def state_update(A, B, x, y):
     """x(k+1) = A x(k) + B y(k) of a state-space controller (4 states, padded)."""
     return (_row(A, 0, 4, x) + _row(B, 0, 6, y), _row(A, 1, 4, x) + _row(B, 1, 6, y),
@@ -320,6 +320,6 @@ def site_from_row(r):
                       + _t4(r, 64), _t4(r, 68))
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def _t4(r, i):
     return (r[i], r[i + 1], r[i + 2], r[i + 3])

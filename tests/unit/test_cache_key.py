@@ -1,0 +1,126 @@
+"""The compiled code's cache is keyed on its sources (telepass.sim.cachekey): an edit to a
+callee in another file is compiled, and where no cache can be written the code is compiled
+without one."""
+
+from __future__ import annotations
+
+import ast
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import telepass
+from telepass.sim import cachekey
+
+PACKAGE = Path(telepass.__file__).parent
+
+# The loop of a short run, as `simulate` runs it (its metrics would add half a minute of
+# compiling to each cold run without testing anything more): the largest wall force.
+RUN = """
+import sys
+sys.path.insert(0, sys.argv[1])
+import numpy as np
+import telepass
+assert telepass.__file__.startswith(sys.argv[1]), telepass.__file__
+from telepass.config.presets import resolve
+from telepass.sim.loop import run_sites
+from telepass.sim.signals import F_E, SIGNALS
+from telepass.sim.simulate import site_inputs
+sc = telepass.load_scenario("paper", ["duration=8"])
+out = np.zeros((len(SIGNALS), sc.n_samples + 1))
+n = run_sites(*site_inputs(sc, resolve(sc.tdpc, None)), out)
+print(repr(float(out[F_E, :n].max())))
+"""
+
+
+def user_env(**extra: str) -> dict[str, str]:
+    """The environment of a user who set no cache variable (this process's numba sets one)."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("NUMBA_CACHE_DIR", "TELEPASS_CACHE_DIR")}
+    return {**env, **extra}
+
+
+def copy_package(tmp_path: Path) -> Path:
+    """A copy of the package's sources (no cache) under tmp_path/src; returns its directory."""
+    target = tmp_path / "src" / "telepass"
+    shutil.copytree(PACKAGE, target, ignore=shutil.ignore_patterns("__pycache__"))
+    return target
+
+
+def double_wall_stiffness(package: Path) -> None:
+    """`wall_force(..., K_e, ...)` in the copy uses 2 K_e: a line before its first statement."""
+    path = package / "sim" / "models.py"
+    lines = path.read_text().splitlines(keepends=True)
+    func = next(n for n in ast.walk(ast.parse("".join(lines)))
+                if isinstance(n, ast.FunctionDef) and n.name == "wall_force")
+    assert "K_e" in [a.arg for a in func.args.args]
+    body = func.body[1] if isinstance(func.body[0], ast.Expr) else func.body[0]  # docstring
+    lines.insert(body.lineno - 1, " " * body.col_offset + "K_e = 2.0 * K_e\n")
+    path.write_text("".join(lines))
+
+
+def run(package: Path, **env: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", RUN, str(package.parent)], env=user_env(**env),
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_an_edit_to_a_callee_in_another_file_is_compiled(tmp_path):
+    package = copy_package(tmp_path)
+    before = run(package)
+    assert before.returncode == 0, before.stderr
+    first_dir = cachekey.cache_dir(package, environ={})
+    assert first_dir.parent == package / "__pycache__" and any(first_dir.rglob("*.nbi"))
+    again = run(package)  # from the cache: the same number
+    assert again.stdout == before.stdout
+    double_wall_stiffness(package)
+    after = run(package)
+    assert after.returncode == 0, after.stderr
+    assert float(after.stdout) > float(before.stdout)  # a stiffer wall pushes harder
+    assert cachekey.cache_dir(package, environ={}) != first_dir
+    assert before.stderr == after.stderr == ""  # not a terminal: nothing said
+
+
+def test_the_key_covers_the_compiled_modules_and_what_they_import(tmp_path):
+    names = {p.relative_to(PACKAGE).as_posix() for p in cachekey.sources()}
+    # callees the loop inlines, the signal table and presets codes it compiles in
+    assert {"sim/loop.py", "sim/sites.py", "sim/ports.py", "sim/tdpc.py", "sim/models.py",
+            "sim/plant.py", "sim/signals.py", "sim/jit.py", "metrics/summary.py",
+            "metrics/contact.py", "realtime/step.py", "config/presets.py"} <= names
+    assert not any(name.startswith(("cli/", "plotting/")) for name in names)
+    package = copy_package(tmp_path)
+    key = cachekey.key(package)
+    assert key == cachekey.key(PACKAGE)
+    (package / "cli" / "run.py").write_text("# not compiled code\n", encoding="utf-8")
+    assert cachekey.key(package) == key
+    double_wall_stiffness(package)
+    assert cachekey.key(package) != key
+
+
+def test_the_cache_root(tmp_path, monkeypatch):
+    package = copy_package(tmp_path)
+    name = cachekey.PREFIX + cachekey.key(package)
+    assert cachekey.cache_dir(package, {}) == package / "__pycache__" / name
+    assert cachekey.cache_dir(package, {"TELEPASS_CACHE_DIR": "/x"}) == Path("/x") / name
+    assert cachekey.cache_dir(package, {"NUMBA_CACHE_DIR": "/y"}) == Path("/y") / name
+    # a child of a telepass process: its root is the parent's
+    inherited = {"NUMBA_CACHE_DIR": f"/y/{cachekey.PREFIX}0123456789abcdef"}
+    assert cachekey.cache_dir(package, inherited) == Path("/y") / name
+    # a system-wide install: the package is not writable, the user's cache directory is used
+    monkeypatch.setattr(os, "access", lambda path, mode: False)
+    assert cachekey.cache_dir(package, {"XDG_CACHE_HOME": "/z"}) == Path("/z/telepass") / name
+
+
+def test_no_writable_cache_directory_compiles_without_one(tmp_path):
+    blocker = tmp_path / "a-file"  # as root, permissions do not stop a write: a file does
+    blocker.write_text("")
+    result = run(copy_package(tmp_path), TELEPASS_CACHE_DIR=str(blocker / "cache"))
+    assert result.returncode == 0, result.stderr
+    assert float(result.stdout) > 0.0
+    directory = blocker / "cache" / cachekey.PREFIX
+    assert result.stderr.splitlines() == [
+        f"telepass: compiling without a cache: {directory}{cachekey.key(PACKAGE)} is not "
+        "writable; every run compiles again"]
+    assert not cachekey.writable(blocker / "cache")
+    assert cachekey.writable(tmp_path / "new" / "dir")
