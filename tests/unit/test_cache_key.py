@@ -124,3 +124,29 @@ def test_no_writable_cache_directory_compiles_without_one(tmp_path):
         "writable; every run compiles again"]
     assert not cachekey.writable(blocker / "cache")
     assert cachekey.writable(tmp_path / "new" / "dir")
+
+
+class Stream:
+    def __init__(self, tty: bool):
+        self.tty = tty
+
+    def isatty(self) -> bool:
+        return self.tty
+
+
+def test_a_first_compile_is_announced_on_a_terminal_only():
+    from telepass.sim import coldstart
+
+    line = coldstart.notice(Stream(True), compiled=False)
+    assert line is not None and line.startswith("telepass: compiling the simulation kernel")
+    assert "\n" not in line
+    assert coldstart.notice(Stream(False), compiled=False) is None  # a pipe, a log, the tests
+    assert coldstart.notice(Stream(True), compiled=True) is None
+
+
+def test_a_run_marks_its_code_compiled(capsys):
+    from telepass.sim import coldstart
+
+    telepass.simulate("paper", "extended")
+    assert coldstart.compiled() == coldstart.CACHED
+    assert capsys.readouterr().err == ""

@@ -155,18 +155,22 @@ def felt_stiffness(A, b):
     samples are too few or do not excite the terms apart."""
     if A[3, 3] < FIT_MIN_SAMPLES:
         return math.nan
-    M = np.empty((4, 4))
+    # Element by element rather than np.diag, np.outer and array division (the same
+    # operations in the same order, so the same bits): those took 4 of the 10 s this function
+    # took to compile.
+    scale = np.empty(4)  # equilibrate: displacements are mm, accelerations m/s^2
     for i in range(4):
+        scale[i] = math.sqrt(A[i, i])
+        if scale[i] == 0.0:
+            return math.nan
+    N, rhs = np.empty((4, 4)), np.empty(4)
+    for i in range(4):
+        rhs[i] = b[i] / scale[i]
         for j in range(4):
-            M[i, j] = A[min(i, j), max(i, j)]
-    scale = np.sqrt(np.diag(M))  # equilibrate: displacements are mm, accelerations m/s^2
-    if np.any(scale == 0.0):
-        return math.nan
-    N = M / np.outer(scale, scale)
+            N[i, j] = A[min(i, j), max(i, j)] / (scale[i] * scale[j])
     if np.linalg.cond(N) > 1e10:
         return math.nan
-    c = np.linalg.solve(N, b / scale) / scale
-    return -c[0]
+    return -(np.linalg.solve(N, rhs)[0] / scale[0])
 
 
 @njit(**JIT, nogil=True)
@@ -187,12 +191,13 @@ def press_table(q_s, v_s, q_m, v_m, F_h, pushing, n_valid, diverged, sample_rate
     v_in, e_flight = 0.0, 0.0  # entry speed of the contact phase, restitution of the flight
     n_press = 0
     open_ = False
-    n_flights = 0
+    # np.int64(0), not 0: classify would be compiled once more for a literal 0 argument
+    n_flights = np.int64(0)
     peak = 0.0
     episodes = 0
     flight_start, flight_h, withdrew = -1, 0.0, False
     last_contact_end = 0
-    seg, press_seg, press_start = 0, 0, 0
+    seg, press_seg, press_start = 0, 0, np.int64(0)
     was_in = False
     for k in range(n_valid + 1):
         in_contact = k < n_valid and q_s[k] < q_w

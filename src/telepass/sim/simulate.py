@@ -10,6 +10,7 @@ from telepass.config.loading import load_scenario
 from telepass.config.presets import resolve
 from telepass.config.schema import Scenario
 from telepass.errors import ScenarioError
+from telepass.sim import coldstart
 from telepass.sim.budget import check_run_bytes
 from telepass.sim.channel import tables
 from telepass.sim.loop import run_sites
@@ -30,9 +31,14 @@ def simulate(scenario: Scenario | str, tdpc: str | None = None) -> Result:
         scenario = load_scenario(scenario)
     options = resolve(scenario.tdpc, tdpc)  # refuses an unknown preset
     inputs = site_inputs(scenario, options)  # refuses a run too large, before allocating
+    compiled = coldstart.compiled()
+    coldstart.announce(compiled)  # after every check, so an error stays one line
     out = np.zeros((len(SIGNALS), scenario.n_samples + 1))
     n_valid = run_sites(*inputs, out)
-    return Result.from_kernel(scenario, options, out, n_valid)
+    result = Result.from_kernel(scenario, options, out, n_valid)
+    if not compiled:
+        coldstart.mark()
+    return result
 
 
 def plant_substeps(scenario: Scenario) -> int:
