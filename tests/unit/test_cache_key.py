@@ -12,18 +12,28 @@ import sys
 from pathlib import Path
 
 import telepass
-from telepass.sim import cachekey
+from telepass.sim import cachekey, coldstart
 
 PACKAGE = Path(telepass.__file__).parent
 
-# The loop of a short run, as `simulate` runs it (its metrics would add half a minute of
-# compiling to each cold run without testing anything more): the largest wall force.
+# A short run in a process of its own: its largest wall force, and whether the metrics were
+# loaded from the cache (compiled aside on a first run, `telepass.sim.coldstart`).
 RUN = """
+import sys
+sys.path.insert(0, sys.argv[1])
+import telepass
+assert telepass.__file__.startswith(sys.argv[1]), telepass.__file__
+from telepass.metrics.summary import summarise
+result = telepass.simulate(telepass.load_scenario("paper", ["duration=8"]))
+print(repr(float(result.F_e.max())), bool(summarise._cache_hits))
+"""
+# The loop alone, for a run without a cache (the metrics would add to its compile time
+# without testing anything more).
+LOOP = """
 import sys
 sys.path.insert(0, sys.argv[1])
 import numpy as np
 import telepass
-assert telepass.__file__.startswith(sys.argv[1]), telepass.__file__
 from telepass.config.presets import resolve
 from telepass.sim.loop import run_sites
 from telepass.sim.signals import F_E, SIGNALS
@@ -61,9 +71,9 @@ def double_wall_stiffness(package: Path) -> None:
     path.write_text("".join(lines))
 
 
-def run(package: Path, **env: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", RUN, str(package.parent)], env=user_env(**env),
-                          capture_output=True, text=True, timeout=600)
+def run(package: Path, script: str = RUN, **env: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", script, str(package.parent)],
+                          env=user_env(**env), capture_output=True, text=True, timeout=900)
 
 
 def test_an_edit_to_a_callee_in_another_file_is_compiled(tmp_path):
@@ -77,7 +87,11 @@ def test_an_edit_to_a_callee_in_another_file_is_compiled(tmp_path):
     double_wall_stiffness(package)
     after = run(package)
     assert after.returncode == 0, after.stderr
-    assert float(after.stdout) > float(before.stdout)  # a stiffer wall pushes harder
+    force_before, aside_before = before.stdout.split()
+    force_after, aside_after = after.stdout.split()
+    assert float(force_after) > float(force_before)  # a stiffer wall pushes harder
+    # both first runs loaded the metrics their child process had compiled meanwhile
+    assert aside_before == aside_after == "True" or not coldstart.can_compile_aside()
     assert cachekey.cache_dir(package, environ={}) != first_dir
     assert before.stderr == after.stderr == ""  # not a terminal: nothing said
 
@@ -115,7 +129,7 @@ def test_the_cache_root(tmp_path, monkeypatch):
 def test_no_writable_cache_directory_compiles_without_one(tmp_path):
     blocker = tmp_path / "a-file"  # as root, permissions do not stop a write: a file does
     blocker.write_text("")
-    result = run(copy_package(tmp_path), TELEPASS_CACHE_DIR=str(blocker / "cache"))
+    result = run(copy_package(tmp_path), LOOP, TELEPASS_CACHE_DIR=str(blocker / "cache"))
     assert result.returncode == 0, result.stderr
     assert float(result.stdout) > 0.0
     directory = blocker / "cache" / cachekey.PREFIX
@@ -135,8 +149,6 @@ class Stream:
 
 
 def test_a_first_compile_is_announced_on_a_terminal_only():
-    from telepass.sim import coldstart
-
     line = coldstart.notice(Stream(True), compiled=False)
     assert line is not None and line.startswith("telepass: compiling the simulation kernel")
     assert "\n" not in line
@@ -145,8 +157,7 @@ def test_a_first_compile_is_announced_on_a_terminal_only():
 
 
 def test_a_run_marks_its_code_compiled(capsys):
-    from telepass.sim import coldstart
-
     telepass.simulate("paper", "extended")
     assert coldstart.compiled() == coldstart.CACHED
     assert capsys.readouterr().err == ""
+

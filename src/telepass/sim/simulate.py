@@ -33,8 +33,12 @@ def simulate(scenario: Scenario | str, tdpc: str | None = None) -> Result:
     inputs = site_inputs(scenario, options)  # refuses a run too large, before allocating
     compiled = coldstart.compiled()
     coldstart.announce(compiled)  # after every check, so an error stays one line
+    aside = None if compiled else coldstart.compile_metrics_aside()
     out = np.zeros((len(SIGNALS), scenario.n_samples + 1))
-    n_valid = run_sites(*inputs, out)
+    try:
+        n_valid = run_sites(*inputs, out)
+    finally:
+        coldstart.wait(aside)
     result = Result.from_kernel(scenario, options, out, n_valid)
     if not compiled:
         coldstart.mark()
