@@ -24,8 +24,9 @@ from telepass.sim.cachekey import PACKAGE
 from telepass.sim.jit import CACHE_DIR, CACHED
 
 MARKER = CACHE_DIR / "simulate.compiled"
-# CPU seconds of the first `telepass run paper --tdpc extended` beyond a warm one
-# (benchmarks/bench_cold_start.py)
+# Wall seconds of a first `telepass run paper --tdpc extended` where a second CPU is free:
+# about 12 CPU seconds of compiling in each of the two processes, and 3 of a warm run
+# (benchmarks/bench_cold_start.py); a busy machine takes longer.
 SECONDS = 20
 
 
