@@ -24,10 +24,10 @@ from telepass.sim.cachekey import PACKAGE
 from telepass.sim.jit import CACHE_DIR, CACHED
 
 MARKER = CACHE_DIR / "simulate.compiled"
-# Wall seconds of a first `telepass run paper --tdpc extended` where a second CPU is free:
-# about 12 CPU seconds of compiling in each of the two processes, and 3 of a warm run
-# (benchmarks/bench_cold_start.py); a busy machine takes longer.
-SECONDS = 20
+# Wall seconds of a first `telepass run paper --tdpc extended` (benchmarks/bench_cold_start.py:
+# 30 s on 2 CPUs with one of them mostly taken by other work, about 28 CPU seconds of
+# compiling split between two processes); an idle second CPU makes it shorter.
+SECONDS = 30
 
 
 def compiled() -> bool:
