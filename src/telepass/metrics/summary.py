@@ -45,6 +45,7 @@ from telepass.metrics.contact import (
 )
 from telepass.sim.channel import statistics as channel_statistics
 from telepass.sim.jit import JIT
+from telepass.sim.records import columns
 from telepass.sim.signals import (
     F_E,
     F_H,
@@ -72,9 +73,10 @@ SEGMENT_FIELDS = ("verdict", "press_count", "rebounds", "max_rebound", "contact_
                   "max_penetration", *(f"free.{f}" for f in PHASE_FIELDS),
                   *(f"contact.{f}" for f in PHASE_FIELDS), "contact.felt_stiffness")
 _N_RUN, _N_SEG, _N_PHASE = len(RUN_FIELDS), len(SEGMENT_FIELDS), len(PHASE_FIELDS)
-(S_VERDICT, S_PRESSES, S_REBOUNDS, S_MAX_REBOUND, S_EPISODES, S_PENETRATION) = range(6)
-S_PHASE = 6  # free-space fields start here, contact fields _N_PHASE later
-S_STIFFNESS = S_PHASE + 2 * _N_PHASE
+# Columns by name ("." as "_"): RUN.diverged_at; a segment's at _N_RUN + _N_SEG * i + SEG.x;
+# a phase's at its segment's SEG.free_duration (or SEG.contact_duration) + PHASE.x.
+RUN, SEG, PHASE = (columns(RUN_FIELDS, "RunColumns"), columns(SEGMENT_FIELDS, "SegmentColumns"),
+                   columns(PHASE_FIELDS, "PhaseColumns"))
 # Fields whose NaN means "undefined here", not an overflow.
 OPTIONAL = {"diverged_at", "damper_share", "felt_stiffness", "rebound_ratio", "restitution",
             "impact_ratio",
@@ -164,8 +166,8 @@ def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
         e_F = felt - lam * out[F_E, k]
         if in_contact:
             if k == 0 or not was_in_contact:
-                row[base + S_EPISODES] += 1.0
-            row[base + S_PENETRATION] = max(row[base + S_PENETRATION], q_w - q_s)
+                row[base + SEG.contact_episodes] += 1.0
+            row[base + SEG.max_penetration] = max(row[base + SEG.max_penetration], q_w - q_s)
             if first_contact[seg] < 0:
                 first_contact[seg] = k
             a_m = (out[V_M, k] - out[V_M, k - 1]) * sample_rate if k > 0 else 0.0
@@ -174,7 +176,7 @@ def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
         else:
             err2 += e_q * e_q
             n_free += 1
-        row[base + S_PHASE + _N_PHASE * phase + 1] += energy
+        row[base + SEG.free_duration + _N_PHASE * phase + PHASE.damper_energy] += energy
         s = sums[seg, phase]
         s[0] += F_pas * F_pas + F_pas_s * F_pas_s
         s[1] += F_pas * F_pas
@@ -182,7 +184,7 @@ def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
         s[3] += e_q * e_q
         s[4] += e_F * e_F
         s[5] += 1.0
-        row[2] += energy
+        row[RUN.damper_energy] += energy
         H_min = min(H_min, out[H_ROW, k])
         H_max = max(H_max, out[H_ROW, k])
         margin_min = min(margin_min, out[MARGIN_M, k], out[MARGIN_S, k])
@@ -192,35 +194,36 @@ def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
     for i in range(n_press):
         p = presses[i]
         base = _N_RUN + _N_SEG * int(p[P_SEG])
-        row[base + S_VERDICT] = max(row[base + S_VERDICT], p[P_VERDICT])
-        row[base + S_PRESSES] += 1.0
-        row[base + S_REBOUNDS] += p[P_REBOUNDS]
-        row[base + S_MAX_REBOUND] = max(row[base + S_MAX_REBOUND], p[P_MAX_REBOUND])
+        row[base + SEG.verdict] = max(row[base + SEG.verdict], p[P_VERDICT])
+        row[base + SEG.press_count] += 1.0
+        row[base + SEG.rebounds] += p[P_REBOUNDS]
+        row[base + SEG.max_rebound] = max(row[base + SEG.max_rebound], p[P_MAX_REBOUND])
     for i in range(n_seg):
         base = _N_RUN + _N_SEG * i
         if diverged and (i + 1 == n_seg or starts[i + 1] * sample_rate > n_valid):
-            row[base + S_VERDICT] = DIVERGED  # the run diverged in this segment or before it
+            row[base + SEG.verdict] = DIVERGED  # the run diverged in this segment or before it
         for phase in range(2):
             s = sums[i, phase]
-            at = base + S_PHASE + _N_PHASE * phase
-            row[at] = s[5] / sample_rate
+            at = base + SEG.free_duration + _N_PHASE * phase
+            row[at + PHASE.duration] = s[5] / sample_rate
             if s[5] > 0:
-                row[at + 2] = math.sqrt(s[0] / s[5])
-                row[at + 3] = math.sqrt(s[3] / s[5])
-                row[at + 4] = math.sqrt(s[2] / s[5])
-                row[at + 5] = math.sqrt(s[4] / s[5])
-            row[at + 6] = math.sqrt(s[1] / s[2]) if s[2] > 0 else math.nan
-        row[base + S_STIFFNESS] = felt_stiffness(fit_A[i], fit_b[i])
-    row[0] = H_min if n_valid else 0.0
-    row[1] = H_max if n_valid else 0.0
-    row[3] = math.sqrt(err2 / n_free) if n_free else 0.0
-    row[4] = 1.0 if diverged else 0.0
-    row[5] = n_valid / sample_rate if diverged else math.nan
+                row[at + PHASE.damper_force_rms] = math.sqrt(s[0] / s[5])
+                row[at + PHASE.position_tracking_rms] = math.sqrt(s[3] / s[5])
+                row[at + PHASE.felt_force_rms] = math.sqrt(s[2] / s[5])
+                row[at + PHASE.force_tracking_rms] = math.sqrt(s[4] / s[5])
+            row[at + PHASE.damper_share] = math.sqrt(s[1] / s[2]) if s[2] > 0 else math.nan
+        row[base + SEG.contact_felt_stiffness] = felt_stiffness(fit_A[i], fit_b[i])
+    row[RUN.energy_balance_min] = H_min if n_valid else 0.0
+    row[RUN.energy_balance_max] = H_max if n_valid else 0.0
+    row[RUN.position_tracking_rms] = math.sqrt(err2 / n_free) if n_free else 0.0
+    row[RUN.diverged] = 1.0 if diverged else 0.0
+    row[RUN.diverged_at] = n_valid / sample_rate if diverged else math.nan
     if n_valid:
-        row[6] = margin_min
-        row[7], row[8] = out[UNPAID_M, n_valid - 1], out[UNPAID_S, n_valid - 1]
-        row[9] = math.sqrt(drift2 / n_valid)
-        row[10] = drift
+        row[RUN.passivity_margin_min] = margin_min
+        row[RUN.unpaid_energy_master] = out[UNPAID_M, n_valid - 1]
+        row[RUN.unpaid_energy_slave] = out[UNPAID_S, n_valid - 1]
+        row[RUN.position_drift_rms] = math.sqrt(drift2 / n_valid)
+        row[RUN.position_drift_final] = drift
     return n_press
 
 
@@ -254,7 +257,7 @@ def metrics_dict(row: np.ndarray, scenario: Scenario,
         for name, value in zip(SEGMENT_FIELDS, values, strict=True):
             phase, _, field = name.rpartition(".")
             (entry.setdefault(phase, {}) if phase else entry)[field] = _clean(value, field, flags)
-        entry["verdict"] = VERDICTS[int(values[S_VERDICT])]
+        entry["verdict"] = VERDICTS[int(values[SEG.verdict])]
         for field in INTEGER_FIELDS:
             entry[field] = int(entry[field])
         entry["contact"]["scaled_wall_stiffness"] = (c.position_scale * c.force_scale

@@ -28,7 +28,15 @@ from typing import NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numba import njit
 
-from telepass.sim.plant import DIVERGENCE_LIMIT, N_STATE, Plant, _port_forces, _rk4_period
+from telepass.sim.plant import (
+    DIVERGENCE_LIMIT,
+    N_STATE,
+    Plant,
+    _port_forces,
+    _rk4_period,
+    plant_from_row,
+)
+from telepass.sim.records import arrays, to_row
 from telepass.sim.setpoints import setpoint_stage
 
 
@@ -61,21 +69,18 @@ def monotonic_ns() -> int:
     return time.clock_gettime_ns(time.CLOCK_MONOTONIC)
 
 
+# The plant crosses as its row `f` and the tuple of its arrays (`telepass.sim.records`):
+# unboxing two arrays costs far less than unboxing the record.
 @njit(cache=True)
-def _plant(f, human, starts, stiffnesses):
-    return Plant(f[0], f[1], f[2], f[3], f[4], f[5], human, f[6], f[7], starts, stiffnesses)
-
-
-@njit(cache=True)
-def _read(x, xd, k, rate, f, human, starts, stiffnesses, out):
-    plant = _plant(f, human, starts, stiffnesses)
+def _read(x, xd, k, rate, f, plant_arrays, out):
+    plant = plant_from_row(f, *plant_arrays)
     F_h, F_e = _port_forces(k / rate, x[0], x[1], x[2], x[3], plant, xd[0], xd[1])
     out[0], out[1] = F_h, F_e
 
 
 @njit(cache=True)
-def _advance(x, xd, k, n_sub, rate, f, human, starts, stiffnesses, sp, F_m, F_s):
-    plant = _plant(f, human, starts, stiffnesses)
+def _advance(x, xd, k, n_sub, rate, f, plant_arrays, sp, F_m, F_s):
+    plant = plant_from_row(f, *plant_arrays)
     xd[0], xd[1] = _rk4_period(k, 1.0 / rate, n_sub, x, plant, sp, rate, xd[0], xd[1], F_m, F_s)
 
 
@@ -95,17 +100,15 @@ class SimulatedDevice:
         self.n_sub = int(n_sub)
         self.sp = setpoints
         self.noise = noise  # this sensor's noise per sample, or None
-        self._f = np.array([plant.master_mass, plant.master_damping, plant.slave_mass,
-                            plant.slave_damping, plant.q_m0, plant.q_s0, plant.wall_position,
-                            plant.wall_damping])
-        self._arrays = (np.ascontiguousarray(plant.human, dtype=float),
-                        np.ascontiguousarray(plant.starts, dtype=float),
-                        np.ascontiguousarray(plant.stiffnesses, dtype=float))
+        self._f = to_row(plant)
+        self._arrays = tuple(np.ascontiguousarray(getattr(plant, name), dtype=float)
+                             for name in arrays(Plant))
         self.x = np.zeros(N_STATE)
         self.x[0], self.x[2] = plant.q_m0, plant.q_s0
         self._rest = self.x.copy()
         self.xd = np.zeros(2)
-        _start(self.xd, self.sp, self._arrays[0], self.n_sub, self.rate)
+        _start(self.xd, self.sp, np.ascontiguousarray(plant.human, dtype=float), self.n_sub,
+               self.rate)
         self._forces = np.zeros(2)
         self.k = 0
         self.force = 0.0
@@ -146,7 +149,7 @@ class SimulatedDevice:
             DIVERGENCE_LIMIT
 
     def read(self) -> Measurement:
-        _read(self.x, self.xd, self.k, self.rate, self._f, *self._arrays, self._forces)
+        _read(self.x, self.xd, self.k, self.rate, self._f, self._arrays, self._forces)
         noise = 0.0 if self.noise is None else float(self.noise[self.k])
         return Measurement(self.position, self.velocity,
                            float(self._forces[0 if self.master else 1]), noise)
@@ -157,7 +160,7 @@ class SimulatedDevice:
     def advance(self) -> None:
         F_m, F_s = (self.force, 0.0) if self.master else (0.0, self.force)
         x = self.x
-        _advance(x, self.xd, self.k, self.n_sub, self.rate, self._f, *self._arrays, self.sp,
+        _advance(x, self.xd, self.k, self.n_sub, self.rate, self._f, self._arrays, self.sp,
                  F_m, F_s)
         other = slice(2, 4) if self.master else slice(0, 2)
         x[other] = self._rest[other]  # the other half stays at rest: it is not this device

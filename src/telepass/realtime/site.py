@@ -29,7 +29,7 @@ import numpy as np
 
 from telepass.realtime.codec import DEFAULT_WINDOW, Receiver, Sender
 from telepass.realtime.devices import Measurement
-from telepass.realtime.step import command_into, sense_into, state_of, state_row
+from telepass.realtime.step import PACKET_FIELDS, command_into, sense_into, state_of, state_row
 from telepass.sim.sites import (
     SiteParams,
     at_rest,
@@ -91,8 +91,8 @@ class Site:
         self.events = Events()
         self.k = 0  # the current sample
         self._meas = np.zeros(4)
-        self._own = np.zeros(8)
-        self._other = np.zeros(8)
+        self._own = np.zeros(PACKET_FIELDS)
+        self._other = np.zeros(PACKET_FIELDS)
         self._out = np.zeros(3)
         self._refused = False
         self._last_new = 0  # sample at which a new packet of the other site was last held

@@ -22,6 +22,7 @@ from numba import njit
 
 from telepass.sim.jit import JIT
 from telepass.sim.plant import DIVERGENCE_LIMIT, N_STATE, _port_forces, _rk4_period
+from telepass.sim.records import columns, reader, width, writer
 from telepass.sim.setpoints import setpoint_stage
 from telepass.sim.signals import (
     E_IN_M,
@@ -50,14 +51,11 @@ from telepass.sim.signals import (
 )
 from telepass.sim.sites import Packet, command, sense
 
-PACKET_FIELDS = len(Packet._fields)  # a packet history row
-
-
-@njit(**JIT, inline="always")
-def _store(packets, k, p):
-    row = packets[k]
-    row[0], row[1], row[2], row[3], row[4], row[5] = p.q, p.v, p.F, p.dH, p.dK, p.dR
-    row[6], row[7] = p.E_in, p.E_need
+# A packet history row: the `Packet` row (`telepass.sim.records`)
+PACKET_FIELDS = width(Packet)
+PACKET = columns(Packet)
+_store = writer(Packet)
+_packet = reader(Packet, inline=True)
 
 
 @njit(**JIT, inline="always")
@@ -68,18 +66,18 @@ def _held(packets, index, previous, initial):
     packets in between."""
     if index < 0:
         return initial
-    row = packets[index]
+    p = _packet(packets[index])
     if index == previous:  # nothing new: the same readings, no new energy
-        return Packet(row[0], row[1], row[2], 0.0, 0.0, 0.0, row[6], row[7])
+        return Packet(p.q, p.v, p.F, 0.0, 0.0, 0.0, p.E_in, p.E_need)
     if index == previous + 1:
-        return Packet(row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7])
+        return p
     # packets were skipped (lost or overtaken): their energy still counts
     dH = dK = dR = 0.0
     for j in range(max(previous + 1, 0), index + 1):
-        dH += packets[j, 3]
-        dK += packets[j, 4]
-        dR += packets[j, 5]
-    return Packet(row[0], row[1], row[2], dH, dK, dR, row[6], row[7])
+        dH += packets[j, PACKET.dH]
+        dK += packets[j, PACKET.dK]
+        dR += packets[j, PACKET.dR]
+    return Packet(p.q, p.v, p.F, dH, dK, dR, p.E_in, p.E_need)
 
 
 @njit(**JIT)
@@ -120,8 +118,8 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, plant, sp, 
         if ideal:
             from_s, from_m = own_s, own_m
         else:
-            _store(packets_m, k, own_m)
-            _store(packets_s, k, own_s)
+            _store(packets_m[k], own_m)
+            _store(packets_s[k], own_s)
             from_s = _held(packets_s, received_b[k], held_m, s_initial)
             from_m = _held(packets_m, received_f[k], held_s, m_initial)
             held_m, held_s = received_b[k], received_f[k]

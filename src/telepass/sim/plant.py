@@ -16,6 +16,7 @@ from numba import njit
 
 from telepass.sim.jit import JIT
 from telepass.sim.models import device_acceleration, human_force, stiffness_at, wall_force
+from telepass.sim.records import batch_reader, reader
 from telepass.sim.setpoints import setpoint_stage
 
 N_STATE = 8  # q_m, v_m, q_s, v_s, and the work of actuator m, actuator s, human, environment
@@ -38,6 +39,11 @@ class Plant(NamedTuple):
     starts: np.ndarray  # s, start of each stiffness segment
     stiffnesses: np.ndarray  # N/m, of each segment
 
+
+# Its flat forms (`telepass.sim.records`): the scalars as a row, the arrays beside it; a
+# batch's run i (`records.stack`).
+plant_from_row = reader(Plant)
+plant_at = batch_reader(Plant, inline=True)
 
 @njit(**JIT, inline="always")
 def _port_forces(t, q_m, v_m, q_s, v_s, plant, x_d, xdot_d):

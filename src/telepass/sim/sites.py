@@ -23,6 +23,8 @@ controllers in place of the single balance.
 
 Parameters, states and packets are small immutable records (NamedTuples): compiled code keeps
 them in registers, and a real-time loop can call the same functions one sample at a time.
+Their flat forms (a batch's rows, the real-time loop's arrays) are derived from the fields
+(`telepass.sim.records`).
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from numba import njit
 from telepass.errors import ScenarioError
 from telepass.sim.jit import JIT
 from telepass.sim.ports import master_force, observe, predicted_velocity, slave_correction, split
+from telepass.sim.records import Vec, maker, reader, to_row
 from telepass.sim.tdpc import (
     actuator_energy,
     balance_update,
@@ -57,7 +60,7 @@ class SiteParams(NamedTuple):
     noisy: bool  # force-sensor noise is added (drawn before the run)
     max_force: float  # N, actuator saturation (inf: none)
     velocity_measured: bool  # the true velocity instead of the backward difference
-    gains: tuple  # this site's row of the 2x6 gain matrix on (q_m, q_s, v_m, v_s, F_h, F_e)
+    gains: Vec[6]  # this site's row of the 2x6 gain matrix on (q_m, q_s, v_m, v_s, F_h, F_e)
     tdpc: bool  # the balance is kept
     dynamics: bool  # eq. (10): device co-energy and friction terms
     diss_m: int  # master dissipation strategy (telepass.sim.tdpc NEVER/ALWAYS/WHEN_NEGATIVE)
@@ -71,12 +74,12 @@ class SiteParams(NamedTuple):
     sensitivity: float  # N s/m, per-port slave: g_q T + g_v of its row (`ports.slave_correction`)
     rx_scale: float  # energy received from the other site, in this site's units (eq. 15)
     # state-space controller (`telepass.controllers.gains.state_space`, padded with zeros to
-    # `telepass.config.schema.MAX_ORDER` = 4 states, the sizes below and in `state_update`,
-    # `site_from_row`): `gains` is this site's row of D; each site keeps its copy of the state
+    # `telepass.config.schema.MAX_ORDER` = 4 states, the sizes below and in `state_update`):
+    # `gains` is this site's row of D; each site keeps its copy of the state
     stateful: bool = False
-    ss_A: tuple = (0.0,) * 16  # A, row by row (4 x 4)
-    ss_B: tuple = (0.0,) * 24  # B, row by row (4 x 6)
-    ss_C: tuple = (0.0,) * 4  # this site's row of C
+    ss_A: Vec[16] = (0.0,) * 16  # A, row by row (4 x 4)
+    ss_B: Vec[24] = (0.0,) * 24  # B, row by row (4 x 6)
+    ss_C: Vec[4] = (0.0,) * 4  # this site's row of C
 
 
 class Packet(NamedTuple):
@@ -93,6 +96,8 @@ class Packet(NamedTuple):
 
 
 class SiteState(NamedTuple):
+    """What a site keeps from one sample to the next (its fields' defaults: at rest)."""
+
     q_prev: float  # m, the previous encoder reading
     v_prev: float  # m/s, the previous velocity estimate
     F_held: float  # N, the actuator force held over the current period
@@ -107,20 +112,22 @@ class SiteState(NamedTuple):
     delta: float = 0.0  # m (master units), per-port slave: received master position - reference
     refused: float = 0.0  # J, per-port slave: predicted output its controller refused so far
     F_before: float = 0.0  # N, the force held over the period before the current one
-    xc: tuple = (0.0, 0.0, 0.0, 0.0)  # this site's copy of a state-space controller's state
+    xc: Vec[4] = (0.0, 0.0, 0.0, 0.0)  # this site's copy of a state-space controller's state
+
+
+_new_state, _new_packet = maker(SiteState), maker(Packet)  # the defaults filled in
 
 
 @njit(**JIT)
 def initial_state(q0_measured):
     """At rest before the run, reading `q0_measured`."""
-    return SiteState(q0_measured, 0.0, 0.0, 0.0, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                     0.0, (0.0, 0.0, 0.0, 0.0))
+    return _new_state(q0_measured, 0.0, 0.0, 0.0, True)
 
 
 @njit(**JIT)
 def at_rest(q0_measured):
     """The packet a site holds of the other before the first arrives: at rest, no energy."""
-    return Packet(q0_measured, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    return _new_packet(q0_measured, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 @njit(**JIT, inline="always")
@@ -299,27 +306,7 @@ def state_space_rows(controller):
             (tuple(Cp[0].tolist()), tuple(Cp[1].tolist())))
 
 
-def site_row(p: SiteParams | SiteState) -> np.ndarray:
-    """A site's record as one row of floats (field order, tuples such as the gains in place,
-    booleans as 1.0 / 0.0), for a batch of runs or a real-time loop's flat state."""
-    values: list[float] = []
-    for value in p:
-        values.extend(value if isinstance(value, tuple) else (float(value),))
-    return np.array(values)
-
-
-@njit(**JIT)
-def site_from_row(r):
-    """The inverse of `site_row`, inside compiled code."""
-    return SiteParams(r[0] != 0.0, r[1], r[2], r[3], r[4], r[5], r[6] != 0.0, r[7],
-                      r[8] != 0.0, (r[9], r[10], r[11], r[12], r[13], r[14]), r[15] != 0.0,
-                      r[16] != 0.0, int(r[17]), int(r[18]), r[19], r[20], r[21], r[22] != 0.0,
-                      r[23] != 0.0, r[24], r[25], r[26], r[27] != 0.0,
-                      _t4(r, 28) + _t4(r, 32) + _t4(r, 36) + _t4(r, 40),
-                      _t4(r, 44) + _t4(r, 48) + _t4(r, 52) + _t4(r, 56) + _t4(r, 60)
-                      + _t4(r, 64), _t4(r, 68))
-
-
-@njit(cache=True, inline="always")
-def _t4(r, i):
-    return (r[i], r[i + 1], r[i + 2], r[i + 3])
+# A site's record as one row of floats (`telepass.sim.records`), for a batch of runs or a
+# real-time loop's flat state, and the compiled inverse for `SiteParams`.
+site_row = to_row
+site_from_row = reader(SiteParams)
