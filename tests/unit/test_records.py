@@ -28,8 +28,9 @@ from telepass.metrics.summary import (
 from telepass.realtime import codec, step
 from telepass.realtime.devices import Measurement, SimulatedDevice
 from telepass.sim import loop, records
+from telepass.sim import plant as plant_module
 from telepass.sim.batch import batch_inputs, run_records
-from telepass.sim.plant import Plant, plant_at, plant_from_row
+from telepass.sim.plant import Plant, PlantState, plant_at, plant_from_row
 from telepass.sim.records import Vec, fields, from_row, stack, to_row, width
 from telepass.sim.simulate import plant, site_inputs
 from telepass.sim.sites import Packet, SiteParams, SiteState, site_from_row, site_row
@@ -70,7 +71,7 @@ def check(cls, there_and_back):
         assert_same_by_name(record, there_and_back(record), f"{cls.__name__} marked {name}")
 
 
-ROW_RECORDS = [SiteParams, SiteState, Packet, Measurement]
+ROW_RECORDS = [SiteParams, SiteState, Packet, Measurement, PlantState]
 
 
 @pytest.mark.parametrize("cls", [*ROW_RECORDS, Plant], ids=lambda c: c.__name__)
@@ -81,14 +82,16 @@ def test_the_python_row_round_trips(cls):
 
 @pytest.mark.parametrize("cls, read", [(SiteParams, site_from_row), (SiteState, step._state),
                                        (Packet, step._packet), (Packet, loop._packet),
-                                       (Measurement, step._measurement)],
+                                       (Measurement, step._measurement),
+                                       (PlantState, plant_module._read_state)],
                          ids=lambda x: getattr(x, "__name__", ""))
 def test_compiled_readers_round_trip(cls, read):
     check(cls, lambda r: read(to_row(r)))
 
 
 @pytest.mark.parametrize("cls, write", [(SiteState, step._store_state),
-                                        (Packet, step._store_packet), (Packet, loop._store)],
+                                        (Packet, step._store_packet), (Packet, loop._store),
+                                        (PlantState, plant_module._store_state)],
                          ids=lambda x: getattr(x, "__name__", ""))
 def test_compiled_writers_round_trip(cls, write):
     def there_and_back(record):

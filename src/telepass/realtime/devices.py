@@ -32,6 +32,7 @@ from telepass.sim.plant import (
     DIVERGENCE_LIMIT,
     N_STATE,
     Plant,
+    X,
     _port_forces,
     _rk4_period,
     plant_from_row,
@@ -74,7 +75,8 @@ def monotonic_ns() -> int:
 @njit(cache=True)
 def _read(x, xd, k, rate, f, plant_arrays, out):
     plant = plant_from_row(f, *plant_arrays)
-    F_h, F_e = _port_forces(k / rate, x[0], x[1], x[2], x[3], plant, xd[0], xd[1])
+    F_h, F_e = _port_forces(k / rate, x[X.q_m], x[X.v_m], x[X.q_s], x[X.v_s], plant, xd[0],
+                            xd[1])
     out[0], out[1] = F_h, F_e
 
 
@@ -104,7 +106,7 @@ class SimulatedDevice:
         self._arrays = tuple(np.ascontiguousarray(getattr(plant, name), dtype=float)
                              for name in arrays(Plant))
         self.x = np.zeros(N_STATE)
-        self.x[0], self.x[2] = plant.q_m0, plant.q_s0
+        self.x[X.q_m], self.x[X.q_s] = plant.q_m0, plant.q_s0
         self._rest = self.x.copy()
         self.xd = np.zeros(2)
         _start(self.xd, self.sp, np.ascontiguousarray(plant.human, dtype=float), self.n_sub,
@@ -130,17 +132,19 @@ class SimulatedDevice:
 
     @property
     def position(self) -> float:
-        return float(self.x[0] if self.master else self.x[2])
+        return float(self.x[X.q_m if self.master else X.q_s])
 
     @property
     def velocity(self) -> float:
-        return float(self.x[1] if self.master else self.x[3])
+        return float(self.x[X.v_m if self.master else X.v_s])
 
     @property
     def work(self) -> tuple[float, float]:
         """Work of (actuator, operator) at the master, (actuator, environment) at the slave."""
         x = self.x
-        return (float(x[4]), float(x[6])) if self.master else (float(x[5]), float(x[7]))
+        if self.master:
+            return float(x[X.W_m]), float(x[X.W_h])
+        return float(x[X.W_s]), float(x[X.W_e])
 
     def diverged(self) -> bool:
         """The offline kernel's divergence test on this device's state."""
@@ -162,10 +166,10 @@ class SimulatedDevice:
         x = self.x
         _advance(x, self.xd, self.k, self.n_sub, self.rate, self._f, self._arrays, self.sp,
                  F_m, F_s)
-        other = slice(2, 4) if self.master else slice(0, 2)
-        x[other] = self._rest[other]  # the other half stays at rest: it is not this device
-        x[5 if self.master else 4] = 0.0
-        x[7 if self.master else 6] = 0.0
+        # the other half stays at rest, without work: it is not this device
+        other = ((X.q_s, X.v_s, X.W_s, X.W_e) if self.master else (X.q_m, X.v_m, X.W_m, X.W_h))
+        for i in other:
+            x[i] = self._rest[i]
         self.k += 1
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from telepass.sim.jit import JIT
-from telepass.sim.plant import DIVERGENCE_LIMIT, N_STATE, _port_forces, _rk4_period
+from telepass.sim.plant import DIVERGENCE_LIMIT, N_STATE, X, _port_forces, _rk4_period
 from telepass.sim.records import columns, reader, width, writer
 from telepass.sim.setpoints import setpoint_stage
 from telepass.sim.signals import (
@@ -96,8 +96,8 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, plant, sp, 
     """
     T = 1.0 / master.sample_rate
     x = np.zeros(N_STATE)
-    x[0] = plant.q_m0
-    x[2] = plant.q_s0
+    x[X.q_m] = plant.q_m0
+    x[X.q_s] = plant.q_s0
     ideal = received_f.shape[0] == 0
     packets_m = np.zeros((0 if ideal else n_periods + 1, PACKET_FIELDS))
     packets_s = np.zeros((0 if ideal else n_periods + 1, PACKET_FIELDS))
@@ -107,7 +107,7 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, plant, sp, 
     x_d, xdot_d = setpoint_stage(sp, plant.human, 0, n_sub, rate)
     for k in range(n_periods + 1):
         t = k / master.sample_rate
-        q_m, v_m, q_s, v_s = x[0], x[1], x[2], x[3]
+        q_m, v_m, q_s, v_s = x[X.q_m], x[X.v_m], x[X.q_s], x[X.v_s]
         if not (math.isfinite(q_m) and math.isfinite(q_s) and math.isfinite(v_m)
                 and math.isfinite(v_s)) or max(abs(q_m), abs(q_s), abs(v_m),
                                                abs(v_s)) > DIVERGENCE_LIMIT:
@@ -137,10 +137,10 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, plant, sp, 
         out[F_PAS, k] = F_pas
         out[F_PAS_S, k] = F_pas_s
         out[H_ROW, k] = m_state.H
-        out[W_M, k] = x[4]
-        out[W_S, k] = x[5]
-        out[W_H, k] = x[6]
-        out[W_E, k] = x[7]
+        out[W_M, k] = x[X.W_m]
+        out[W_S, k] = x[X.W_s]
+        out[W_H, k] = x[X.W_h]
+        out[W_E, k] = x[X.W_e]
         out[E_IN_M, k] = m_state.E_in
         out[E_OUT_M, k] = m_state.E_out
         out[MARGIN_M, k] = m_state.margin

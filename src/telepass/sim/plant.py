@@ -16,10 +16,9 @@ from numba import njit
 
 from telepass.sim.jit import JIT
 from telepass.sim.models import device_acceleration, human_force, stiffness_at, wall_force
-from telepass.sim.records import batch_reader, reader
+from telepass.sim.records import batch_reader, columns, reader, width, writer
 from telepass.sim.setpoints import setpoint_stage
 
-N_STATE = 8  # q_m, v_m, q_s, v_s, and the work of actuator m, actuator s, human, environment
 DIVERGENCE_LIMIT = 10.0  # m or m/s: a state beyond this is reported as diverged
 
 
@@ -44,6 +43,25 @@ class Plant(NamedTuple):
 # batch's run i (`records.stack`).
 plant_from_row = reader(Plant)
 plant_at = batch_reader(Plant, inline=True)
+
+
+class PlantState(NamedTuple):
+    """What the plant integrates, from rest and zero work at t = 0 (its row: `x`)."""
+
+    q_m: float  # m
+    v_m: float  # m/s
+    q_s: float  # m
+    v_s: float  # m/s
+    W_m: float  # J, work of actuator m on the master
+    W_s: float  # J, work of actuator s on the slave
+    W_h: float  # J, work of the operator on the master
+    W_e: float  # J, work of the environment on the slave
+
+
+N_STATE = width(PlantState)
+X = columns(PlantState)  # X.q_m: the column of q_m in `x`
+_read_state = reader(PlantState, inline=True)
+_store_state = writer(PlantState)
 
 @njit(**JIT, inline="always")
 def _port_forces(t, q_m, v_m, q_s, v_s, plant, x_d, xdot_d):
@@ -74,7 +92,9 @@ def _rk4_period(k, T, n_sub, x, plant, sp, sample_rate, x_d, xdot_d, Fm, Fs):
     """
     h = T / n_sub
     c = h / 6.0
-    q_m, v_m, q_s, v_s, W_m, W_s, W_h, W_e = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
+    s = _read_state(x)
+    q_m, v_m, q_s, v_s = s.q_m, s.v_m, s.q_s, s.v_s
+    W_m, W_s, W_h, W_e = s.W_m, s.W_s, s.W_h, s.W_e
     for j in range(n_sub):
         i0 = (k * n_sub + j) * 2
         t = (k + j / n_sub) * T
@@ -102,5 +122,6 @@ def _rk4_period(k, T, n_sub, x, plant, sp, sample_rate, x_d, xdot_d, Fm, Fs):
         W_h += c * (p1h + 2.0 * p2h + 2.0 * p3h + p4h)
         W_e += c * (p1e + 2.0 * p2e + 2.0 * p3e + p4e)
         x_d, xdot_d = xd_end, xdotd_end
-    x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7] = q_m, v_m, q_s, v_s, W_m, W_s, W_h, W_e
+    _store_state(x, PlantState(q_m=q_m, v_m=v_m, q_s=q_s, v_s=v_s, W_m=W_m, W_s=W_s, W_h=W_h,
+                               W_e=W_e))
     return x_d, xdot_d
