@@ -16,11 +16,13 @@ import pytest
 
 from telepass.config.loading import load_scenario
 from telepass.config.presets import resolve
-from telepass.metrics.contact import VERDICTS
+from telepass.metrics import contact, summary
+from telepass.metrics.contact import VERDICTS, ContactParams
 from telepass.metrics.summary import (
     PHASE_FIELDS,
     RUN_FIELDS,
     SEGMENT_FIELDS,
+    SummaryParams,
     flatten,
     metrics_dict,
     row_length,
@@ -71,7 +73,8 @@ def check(cls, there_and_back):
         assert_same_by_name(record, there_and_back(record), f"{cls.__name__} marked {name}")
 
 
-ROW_RECORDS = [SiteParams, SiteState, Packet, Measurement, PlantState]
+ROW_RECORDS = [SiteParams, SiteState, Packet, Measurement, PlantState, SummaryParams,
+               ContactParams]
 
 
 @pytest.mark.parametrize("cls", [*ROW_RECORDS, Plant], ids=lambda c: c.__name__)
@@ -83,7 +86,9 @@ def test_the_python_row_round_trips(cls):
 @pytest.mark.parametrize("cls, read", [(SiteParams, site_from_row), (SiteState, step._state),
                                        (Packet, step._packet), (Packet, loop._packet),
                                        (Measurement, step._measurement),
-                                       (PlantState, plant_module._read_state)],
+                                       (PlantState, plant_module._read_state),
+                                       (SummaryParams, summary._summary),
+                                       (ContactParams, contact._contact)],
                          ids=lambda x: getattr(x, "__name__", ""))
 def test_compiled_readers_round_trip(cls, read):
     check(cls, lambda r: read(to_row(r)))
@@ -145,6 +150,16 @@ def test_the_real_time_state_matches_the_offline_command_field_by_field():
         s1, F, F_pas = command(p, s0, own, other)
         assert_same_by_name(s1, step.state_of(state))
         assert tuple(out) == (F, F_pas, s1.F_held)
+
+
+def test_the_summary_parameters_are_their_two_rows():
+    sc = load_scenario("paper", ["channel.delay=0.05"])
+    params = summary.summary_parameters(sc)
+    n = width(SummaryParams)
+    assert from_row(SummaryParams, params[:n]).delay == 50
+    assert from_row(ContactParams, params[n:]) == ContactParams(
+        contact.default_press_gap(sc), sc.contact.rebound_fraction, sc.contact.rebound_floor,
+        sc.contact.decay_ratio)
 
 
 def test_the_metric_row_reaches_its_dict_field_by_field():
@@ -241,3 +256,11 @@ def test_compiled_records_have_every_field_inside_compiled_code():
         make(0.0)
         (signature,) = make.nopython_signatures
         assert len(signature.return_type) == len(cls._fields), cls.__name__
+
+
+def test_a_held_packet_keeps_every_field_but_the_energy_it_books():
+    for name, p in marked(Packet):
+        assert_same_by_name(p._replace(dH=7.0, dK=8.0, dR=9.0), loop._booked(p, 7.0, 8.0, 9.0),
+                            f"Packet marked {name}")
+    with pytest.raises(TypeError, match="no field"):
+        records.replacer(Packet, ("dX",))

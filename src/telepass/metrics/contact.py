@@ -34,12 +34,14 @@ One definition serves `run`, `reproduce`, `sweep` and `complementarity` (through
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from telepass.config.schema import Scenario
 from telepass.sim.jit import JIT
+from telepass.sim.records import reader, to_row
 
 VERDICTS = ("no-contact", "stable", "decaying", "bouncing", "diverged")
 NO_CONTACT, STABLE, DECAYING, BOUNCING, DIVERGED = range(len(VERDICTS))
@@ -79,11 +81,24 @@ def default_press_gap(scenario: Scenario) -> float:
     return GAP_PERIODS * 2.0 * math.pi * math.sqrt(scenario.slave.mass / stiffness)
 
 
+class ContactParams(NamedTuple):
+    """How presses and rebounds are told apart (`[contact]`, defined above); compiled code
+    takes its row (`telepass.sim.records`)."""
+
+    press_gap: float  # s
+    rebound_fraction: float
+    rebound_floor: float  # m
+    decay_ratio: float
+
+
+_contact = reader(ContactParams, inline=True)
+
+
 def contact_parameters(scenario: Scenario) -> np.ndarray:
-    """(press_gap [s], rebound_fraction, rebound_floor [m], decay_ratio) of a scenario."""
+    """The `ContactParams` row of a scenario."""
     c = scenario.contact
     gap = default_press_gap(scenario) if c.press_gap is None else c.press_gap
-    return np.array([gap, c.rebound_fraction, c.rebound_floor, c.decay_ratio])
+    return to_row(ContactParams(gap, c.rebound_fraction, c.rebound_floor, c.decay_ratio))
 
 
 @njit(**JIT, nogil=True)
@@ -96,7 +111,8 @@ def classify(flights, n_flights, peak, start, end, params):
     largest ratio of successive heights (NaN with fewer than two), `e` the largest
     restitution and `i` the largest impact-speed ratio (NaN without a rebound).
     """
-    threshold = max(params[1] * peak, params[2])
+    c = _contact(params)
+    threshold = max(c.rebound_fraction * peak, c.rebound_floor)
     n, highest, ratio, e, impact = 0, 0.0, math.nan, math.nan, math.nan
     previous, last = 0.0, -1
     for j in range(n_flights):
@@ -112,7 +128,7 @@ def classify(flights, n_flights, peak, start, end, params):
         previous, last = h, flights[j, F_END]
     if n == 0:
         return STABLE, 0, 0.0, ratio, e, impact
-    grows = (n >= 2 and ratio >= params[3]) or impact >= params[3]
+    grows = (n >= 2 and ratio >= c.decay_ratio) or impact >= c.decay_ratio
     persists = n >= MIN_PERSISTENT and end - last < SETTLED_FRACTION * (end - start)
     active = e > 1.0  # the contact gave the slave more speed than it brought in
     verdict = BOUNCING if grows or persists or active else DECAYING
@@ -180,7 +196,7 @@ def press_table(q_s, v_s, q_m, v_m, F_h, pushing, n_valid, diverged, sample_rate
     (the wall changes) and the end of the run end a press too. `presses` needs
     n_valid // 2 + 1 rows at most. Returns the number of presses.
     """
-    gap_samples = params[0] * sample_rate
+    gap_samples = _contact(params).press_gap * sample_rate
     intent = pushing.shape[0] > 0
     flights = np.empty((n_valid // 2 + 1, 4))  # F_HEIGHT, F_END, F_RESTITUTION, F_IMPACT
     A, b = np.zeros((4, 4)), np.zeros(4)

@@ -24,7 +24,7 @@ without keeping time series; `metrics_dict` turns its row (and the press table) 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -45,7 +45,7 @@ from telepass.metrics.contact import (
 )
 from telepass.sim.channel import statistics as channel_statistics
 from telepass.sim.jit import JIT
-from telepass.sim.records import columns
+from telepass.sim.records import columns, reader, to_row, width
 from telepass.sim.signals import (
     F_E,
     F_H,
@@ -110,18 +110,32 @@ def press_capacity(n_samples: int) -> int:
     return n_samples // 2 + 1
 
 
+class SummaryParams(NamedTuple):
+    """What `summarise` takes of a scenario: this record's row, then the
+    `telepass.metrics.contact.ContactParams` row (`telepass.sim.records`)."""
+
+    sample_rate: float  # Hz
+    q_w: float  # m, the wall; -inf without one (`Environment.has_wall`): never in contact
+    mu: float  # position scale
+    lam: float  # force scale
+    delay: int  # samples, the forward channel's constant delay (`telepass.sim.delays.to_samples`)
+
+
+_summary = reader(SummaryParams, inline=True)
+N_SUMMARY = width(SummaryParams)
+
+
 def summary_parameters(scenario: Scenario) -> np.ndarray:
-    """(sample_rate, q_w, mu, lam, D, *`telepass.metrics.contact.contact_parameters`) of a scenario;
-    q_w = -inf without a wall (`Environment.has_wall`): then nothing is ever in contact;
-    D: the forward channel's constant delay in samples (`telepass.sim.delays.to_samples`)."""
+    """The `SummaryParams` and `ContactParams` rows of a scenario, end to end."""
     from telepass.sim.delays import to_samples
 
     c, env = scenario.controller, scenario.environment
     q_w = env.wall_position if env.has_wall else -math.inf
-    delay = float(to_samples(scenario.channel.direction("forward").delay,
-                             float(scenario.sample_rate)))
-    return np.concatenate([[float(scenario.sample_rate), q_w, c.position_scale,
-                            c.force_scale, delay], contact_parameters(scenario)])
+    delay = int(to_samples(scenario.channel.direction("forward").delay,
+                           float(scenario.sample_rate)))
+    return np.concatenate([to_row(SummaryParams(float(scenario.sample_rate), q_w,
+                                                c.position_scale, c.force_scale, delay)),
+                           contact_parameters(scenario)])
 
 
 @njit(**JIT, nogil=True)
@@ -132,13 +146,14 @@ def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
     empty when unknown: presses are then split by the gap alone); `presses` has
     `press_capacity(n_valid)` rows or more. Returns the number of presses.
     """
-    sample_rate, q_w, mu, lam, delay = params[0], params[1], params[2], params[3], int(params[4])
+    sp = _summary(params)
+    sample_rate, q_w, mu, lam, delay = sp.sample_rate, sp.q_w, sp.mu, sp.lam, sp.delay
     n_seg = starts.shape[0]
     diverged = n_valid < n_total
     row[:] = 0.0
     pushing = mu * x_d[:n_valid] < q_w  # the operator's intent, seen at the slave
     n_press = press_table(out[Q_S], out[V_S], out[Q_M], out[V_M], out[F_H], pushing, n_valid,
-                          diverged, sample_rate, q_w, starts, params[5:], presses)
+                          diverged, sample_rate, q_w, starts, params[N_SUMMARY:], presses)
     # per segment and phase: sums of F_pas^2, |F_pas|^2 (master), F_h^2, e_q^2, e_F^2, count
     sums = np.zeros((n_seg, 2, 6))
     fit_A, fit_b = np.zeros((n_seg, 4, 4)), np.zeros((n_seg, 4))  # felt force, in contact

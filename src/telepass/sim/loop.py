@@ -22,7 +22,7 @@ from numba import njit
 
 from telepass.sim.jit import JIT
 from telepass.sim.plant import DIVERGENCE_LIMIT, N_STATE, X, _port_forces, _rk4_period
-from telepass.sim.records import columns, reader, width, writer
+from telepass.sim.records import columns, reader, replacer, width, writer
 from telepass.sim.setpoints import setpoint_stage
 from telepass.sim.signals import (
     E_IN_M,
@@ -56,6 +56,7 @@ PACKET_FIELDS = width(Packet)
 PACKET = columns(Packet)
 _store = writer(Packet)
 _packet = reader(Packet, inline=True)
+_booked = replacer(Packet, ("dH", "dK", "dR"))  # a packet with other energy of the period
 
 
 @njit(**JIT, inline="always")
@@ -68,7 +69,7 @@ def _held(packets, index, previous, initial):
         return initial
     p = _packet(packets[index])
     if index == previous:  # nothing new: the same readings, no new energy
-        return Packet(p.q, p.v, p.F, 0.0, 0.0, 0.0, p.E_in, p.E_need)
+        return _booked(p, 0.0, 0.0, 0.0)
     if index == previous + 1:
         return p
     # packets were skipped (lost or overtaken): their energy still counts
@@ -77,7 +78,7 @@ def _held(packets, index, previous, initial):
         dH += packets[j, PACKET.dH]
         dK += packets[j, PACKET.dK]
         dR += packets[j, PACKET.dR]
-    return Packet(p.q, p.v, p.F, dH, dK, dR, p.E_in, p.E_need)
+    return _booked(p, dH, dK, dR)
 
 
 @njit(**JIT)

@@ -11,6 +11,8 @@ one edit to the record:
 - `batch_reader(cls)`: compiled `read(rows, arrays, lengths, i)`: record i of a `stack`;
 - `writer(cls)`: compiled `write(row, record)`, the row in place (no arrays);
 - `columns(cls or names)`: each field's first column, by name (constants in compiled code);
+- `replacer(cls, names)`: compiled `replace(record, *values)`: `record` with fields `names`
+  set to `values` (numba has no `_replace`);
 - `maker(cls)`: compiled `make(*fields without a default)` -> record, the defaults filled in
   (numba itself does not fill a NamedTuple's defaults: its record would lack those fields).
 
@@ -191,6 +193,18 @@ def writer(cls: type, inline: bool = True):
         else:
             lines.append(f"    r[{f.column}] = s.{f.name}")
     return _compile(cls, name, "\n".join(lines) + "\n", inline)
+
+
+def replacer(cls: type, names: tuple[str, ...], inline: bool = True):
+    """Compiled `replace(record, *values)`: a copy of `record` with `names` set to `values`."""
+    for n in names:
+        if n not in cls._fields:
+            raise TypeError(f"{cls.__name__} has no field {n!r}")
+    name = f"replace_{'_'.join(names)}"
+    values = [n if n in names else f"s.{n}" for n in cls._fields]
+    source = (f"def {name}(s, {', '.join(names)}):\n"
+              f"    return {cls.__name__}({', '.join(values)})\n")
+    return _compile(cls, name, source, inline)
 
 
 def maker(cls: type, inline: bool = True):
