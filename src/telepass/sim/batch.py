@@ -78,7 +78,7 @@ def run_batch(b, rows, n_valid, series):
         out = flat[:N_SIGNALS * (n + 1)].reshape((N_SIGNALS, n + 1))
         width = min(b.received_f.shape[1], n + 1)
         sites = run_records(b, r)
-        plant = sites[6]
+        plant = sites[6]  # the last (numba takes no negative index of a tuple)
         rest = (b.noise[r], b.received_f[r, :width], b.received_b[r, :width], n, b.n_sub[r],
                 out)
         if b.sp_width[r] > 0:
@@ -100,10 +100,10 @@ class BatchResult:
     series: np.ndarray | None   # (R, signals, samples) when kept
 
 
-def _stack_padded(arrays: list[np.ndarray], fill: float = 0.0) -> np.ndarray:
+def _stack_padded(arrays: list[np.ndarray]) -> np.ndarray:
     """Arrays of equal shape but for the last axis, stacked and padded at its end."""
     longest = max(a.shape[-1] for a in arrays)
-    stacked = np.full((len(arrays), *arrays[0].shape[:-1], longest), fill)
+    stacked = np.zeros((len(arrays), *arrays[0].shape[:-1], longest))
     for i, a in enumerate(arrays):
         stacked[i, ..., :a.shape[-1]] = a
     return stacked
