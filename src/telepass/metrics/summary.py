@@ -24,7 +24,7 @@ without keeping time series; `metrics_dict` turns its row (and the press table) 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -45,6 +45,7 @@ from telepass.metrics.contact import (
 )
 from telepass.sim.channel import statistics as channel_statistics
 from telepass.sim.jit import JIT
+from telepass.sim.records import columns, reader, to_row, width
 from telepass.sim.signals import (
     F_E,
     F_H,
@@ -72,9 +73,10 @@ SEGMENT_FIELDS = ("verdict", "press_count", "rebounds", "max_rebound", "contact_
                   "max_penetration", *(f"free.{f}" for f in PHASE_FIELDS),
                   *(f"contact.{f}" for f in PHASE_FIELDS), "contact.felt_stiffness")
 _N_RUN, _N_SEG, _N_PHASE = len(RUN_FIELDS), len(SEGMENT_FIELDS), len(PHASE_FIELDS)
-(S_VERDICT, S_PRESSES, S_REBOUNDS, S_MAX_REBOUND, S_EPISODES, S_PENETRATION) = range(6)
-S_PHASE = 6  # free-space fields start here, contact fields _N_PHASE later
-S_STIFFNESS = S_PHASE + 2 * _N_PHASE
+# Columns by name ("." as "_"): RUN.diverged_at; a segment's at _N_RUN + _N_SEG * i + SEG.x;
+# a phase's at its segment's SEG.free_duration (or SEG.contact_duration) + PHASE.x.
+RUN, SEG, PHASE = (columns(RUN_FIELDS, "RunColumns"), columns(SEGMENT_FIELDS, "SegmentColumns"),
+                   columns(PHASE_FIELDS, "PhaseColumns"))
 # Fields whose NaN means "undefined here", not an overflow.
 OPTIONAL = {"diverged_at", "damper_share", "felt_stiffness", "rebound_ratio", "restitution",
             "impact_ratio",
@@ -108,18 +110,32 @@ def press_capacity(n_samples: int) -> int:
     return n_samples // 2 + 1
 
 
+class SummaryParams(NamedTuple):
+    """What `summarise` takes of a scenario: this record's row, then the
+    `telepass.metrics.contact.ContactParams` row (`telepass.sim.records`)."""
+
+    sample_rate: float  # Hz
+    q_w: float  # m, the wall; -inf without one (`Environment.has_wall`): never in contact
+    mu: float  # position scale
+    lam: float  # force scale
+    delay: int  # samples, the forward channel's constant delay (`telepass.sim.delays.to_samples`)
+
+
+_summary = reader(SummaryParams, inline=True)
+N_SUMMARY = width(SummaryParams)
+
+
 def summary_parameters(scenario: Scenario) -> np.ndarray:
-    """(sample_rate, q_w, mu, lam, D, *`telepass.metrics.contact.contact_parameters`) of a scenario;
-    q_w = -inf without a wall (`Environment.has_wall`): then nothing is ever in contact;
-    D: the forward channel's constant delay in samples (`telepass.sim.delays.to_samples`)."""
+    """The `SummaryParams` and `ContactParams` rows of a scenario, end to end."""
     from telepass.sim.delays import to_samples
 
     c, env = scenario.controller, scenario.environment
     q_w = env.wall_position if env.has_wall else -math.inf
-    delay = float(to_samples(scenario.channel.direction("forward").delay,
-                             float(scenario.sample_rate)))
-    return np.concatenate([[float(scenario.sample_rate), q_w, c.position_scale,
-                            c.force_scale, delay], contact_parameters(scenario)])
+    delay = int(to_samples(scenario.channel.direction("forward").delay,
+                           float(scenario.sample_rate)))
+    return np.concatenate([to_row(SummaryParams(float(scenario.sample_rate), q_w,
+                                                c.position_scale, c.force_scale, delay)),
+                           contact_parameters(scenario)])
 
 
 @njit(**JIT, nogil=True)
@@ -130,13 +146,14 @@ def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
     empty when unknown: presses are then split by the gap alone); `presses` has
     `press_capacity(n_valid)` rows or more. Returns the number of presses.
     """
-    sample_rate, q_w, mu, lam, delay = params[0], params[1], params[2], params[3], int(params[4])
+    sp = _summary(params)
+    sample_rate, q_w, mu, lam, delay = sp.sample_rate, sp.q_w, sp.mu, sp.lam, sp.delay
     n_seg = starts.shape[0]
     diverged = n_valid < n_total
     row[:] = 0.0
     pushing = mu * x_d[:n_valid] < q_w  # the operator's intent, seen at the slave
     n_press = press_table(out[Q_S], out[V_S], out[Q_M], out[V_M], out[F_H], pushing, n_valid,
-                          diverged, sample_rate, q_w, starts, params[5:], presses)
+                          diverged, sample_rate, q_w, starts, params[N_SUMMARY:], presses)
     # per segment and phase: sums of F_pas^2, |F_pas|^2 (master), F_h^2, e_q^2, e_F^2, count
     sums = np.zeros((n_seg, 2, 6))
     fit_A, fit_b = np.zeros((n_seg, 4, 4)), np.zeros((n_seg, 4))  # felt force, in contact
@@ -164,8 +181,8 @@ def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
         e_F = felt - lam * out[F_E, k]
         if in_contact:
             if k == 0 or not was_in_contact:
-                row[base + S_EPISODES] += 1.0
-            row[base + S_PENETRATION] = max(row[base + S_PENETRATION], q_w - q_s)
+                row[base + SEG.contact_episodes] += 1.0
+            row[base + SEG.max_penetration] = max(row[base + SEG.max_penetration], q_w - q_s)
             if first_contact[seg] < 0:
                 first_contact[seg] = k
             a_m = (out[V_M, k] - out[V_M, k - 1]) * sample_rate if k > 0 else 0.0
@@ -174,7 +191,7 @@ def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
         else:
             err2 += e_q * e_q
             n_free += 1
-        row[base + S_PHASE + _N_PHASE * phase + 1] += energy
+        row[base + SEG.free_duration + _N_PHASE * phase + PHASE.damper_energy] += energy
         s = sums[seg, phase]
         s[0] += F_pas * F_pas + F_pas_s * F_pas_s
         s[1] += F_pas * F_pas
@@ -182,7 +199,7 @@ def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
         s[3] += e_q * e_q
         s[4] += e_F * e_F
         s[5] += 1.0
-        row[2] += energy
+        row[RUN.damper_energy] += energy
         H_min = min(H_min, out[H_ROW, k])
         H_max = max(H_max, out[H_ROW, k])
         margin_min = min(margin_min, out[MARGIN_M, k], out[MARGIN_S, k])
@@ -192,35 +209,36 @@ def summarise(out, n_valid, n_total, starts, params, x_d, row, presses):
     for i in range(n_press):
         p = presses[i]
         base = _N_RUN + _N_SEG * int(p[P_SEG])
-        row[base + S_VERDICT] = max(row[base + S_VERDICT], p[P_VERDICT])
-        row[base + S_PRESSES] += 1.0
-        row[base + S_REBOUNDS] += p[P_REBOUNDS]
-        row[base + S_MAX_REBOUND] = max(row[base + S_MAX_REBOUND], p[P_MAX_REBOUND])
+        row[base + SEG.verdict] = max(row[base + SEG.verdict], p[P_VERDICT])
+        row[base + SEG.press_count] += 1.0
+        row[base + SEG.rebounds] += p[P_REBOUNDS]
+        row[base + SEG.max_rebound] = max(row[base + SEG.max_rebound], p[P_MAX_REBOUND])
     for i in range(n_seg):
         base = _N_RUN + _N_SEG * i
         if diverged and (i + 1 == n_seg or starts[i + 1] * sample_rate > n_valid):
-            row[base + S_VERDICT] = DIVERGED  # the run diverged in this segment or before it
+            row[base + SEG.verdict] = DIVERGED  # the run diverged in this segment or before it
         for phase in range(2):
             s = sums[i, phase]
-            at = base + S_PHASE + _N_PHASE * phase
-            row[at] = s[5] / sample_rate
+            at = base + SEG.free_duration + _N_PHASE * phase
+            row[at + PHASE.duration] = s[5] / sample_rate
             if s[5] > 0:
-                row[at + 2] = math.sqrt(s[0] / s[5])
-                row[at + 3] = math.sqrt(s[3] / s[5])
-                row[at + 4] = math.sqrt(s[2] / s[5])
-                row[at + 5] = math.sqrt(s[4] / s[5])
-            row[at + 6] = math.sqrt(s[1] / s[2]) if s[2] > 0 else math.nan
-        row[base + S_STIFFNESS] = felt_stiffness(fit_A[i], fit_b[i])
-    row[0] = H_min if n_valid else 0.0
-    row[1] = H_max if n_valid else 0.0
-    row[3] = math.sqrt(err2 / n_free) if n_free else 0.0
-    row[4] = 1.0 if diverged else 0.0
-    row[5] = n_valid / sample_rate if diverged else math.nan
+                row[at + PHASE.damper_force_rms] = math.sqrt(s[0] / s[5])
+                row[at + PHASE.position_tracking_rms] = math.sqrt(s[3] / s[5])
+                row[at + PHASE.felt_force_rms] = math.sqrt(s[2] / s[5])
+                row[at + PHASE.force_tracking_rms] = math.sqrt(s[4] / s[5])
+            row[at + PHASE.damper_share] = math.sqrt(s[1] / s[2]) if s[2] > 0 else math.nan
+        row[base + SEG.contact_felt_stiffness] = felt_stiffness(fit_A[i], fit_b[i])
+    row[RUN.energy_balance_min] = H_min if n_valid else 0.0
+    row[RUN.energy_balance_max] = H_max if n_valid else 0.0
+    row[RUN.position_tracking_rms] = math.sqrt(err2 / n_free) if n_free else 0.0
+    row[RUN.diverged] = 1.0 if diverged else 0.0
+    row[RUN.diverged_at] = n_valid / sample_rate if diverged else math.nan
     if n_valid:
-        row[6] = margin_min
-        row[7], row[8] = out[UNPAID_M, n_valid - 1], out[UNPAID_S, n_valid - 1]
-        row[9] = math.sqrt(drift2 / n_valid)
-        row[10] = drift
+        row[RUN.passivity_margin_min] = margin_min
+        row[RUN.unpaid_energy_master] = out[UNPAID_M, n_valid - 1]
+        row[RUN.unpaid_energy_slave] = out[UNPAID_S, n_valid - 1]
+        row[RUN.position_drift_rms] = math.sqrt(drift2 / n_valid)
+        row[RUN.position_drift_final] = drift
     return n_press
 
 
@@ -254,7 +272,7 @@ def metrics_dict(row: np.ndarray, scenario: Scenario,
         for name, value in zip(SEGMENT_FIELDS, values, strict=True):
             phase, _, field = name.rpartition(".")
             (entry.setdefault(phase, {}) if phase else entry)[field] = _clean(value, field, flags)
-        entry["verdict"] = VERDICTS[int(values[S_VERDICT])]
+        entry["verdict"] = VERDICTS[int(values[SEG.verdict])]
         for field in INTEGER_FIELDS:
             entry[field] = int(entry[field])
         entry["contact"]["scaled_wall_stiffness"] = (c.position_scale * c.force_scale

@@ -21,7 +21,8 @@ import numpy as np
 from numba import njit
 
 from telepass.sim.jit import JIT
-from telepass.sim.plant import DIVERGENCE_LIMIT, N_STATE, _port_forces, _rk4_period
+from telepass.sim.plant import DIVERGENCE_LIMIT, N_STATE, X, _port_forces, _rk4_period
+from telepass.sim.records import columns, reader, replacer, width, writer
 from telepass.sim.setpoints import setpoint_stage
 from telepass.sim.signals import (
     E_IN_M,
@@ -50,14 +51,12 @@ from telepass.sim.signals import (
 )
 from telepass.sim.sites import Packet, command, sense
 
-PACKET_FIELDS = len(Packet._fields)  # a packet history row
-
-
-@njit(**JIT, inline="always")
-def _store(packets, k, p):
-    row = packets[k]
-    row[0], row[1], row[2], row[3], row[4], row[5] = p.q, p.v, p.F, p.dH, p.dK, p.dR
-    row[6], row[7] = p.E_in, p.E_need
+# A packet history row: the `Packet` row (`telepass.sim.records`)
+PACKET_FIELDS = width(Packet)
+PACKET = columns(Packet)
+_store = writer(Packet)
+_packet = reader(Packet, inline=True)
+_booked = replacer(Packet, ("dH", "dK", "dR"))  # a packet with other energy of the period
 
 
 @njit(**JIT, inline="always")
@@ -72,18 +71,18 @@ def _held(packets, index, previous, initial):
         index = previous
     if index < 0:
         return initial, index
-    row = packets[index]
+    p = _packet(packets[index])
     if index == previous:  # nothing new: the same readings, no new energy
-        return Packet(row[0], row[1], row[2], 0.0, 0.0, 0.0, row[6], row[7]), index
+        return _booked(p, 0.0, 0.0, 0.0), index
     if index == previous + 1:
-        return Packet(row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7]), index
+        return p, index
     # packets were skipped (lost or overtaken): their energy still counts
     dH = dK = dR = 0.0
     for j in range(max(previous + 1, 0), index + 1):
-        dH += packets[j, 3]
-        dK += packets[j, 4]
-        dR += packets[j, 5]
-    return Packet(row[0], row[1], row[2], dH, dK, dR, row[6], row[7]), index
+        dH += packets[j, PACKET.dH]
+        dK += packets[j, PACKET.dK]
+        dR += packets[j, PACKET.dR]
+    return _booked(p, dH, dK, dR), index
 
 
 @njit(**JIT)
@@ -102,8 +101,8 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, plant, sp, 
     """
     T = 1.0 / master.sample_rate
     x = np.zeros(N_STATE)
-    x[0] = plant.q_m0
-    x[2] = plant.q_s0
+    x[X.q_m] = plant.q_m0
+    x[X.q_s] = plant.q_s0
     ideal = received_f.shape[0] == 0
     packets_m = np.zeros((0 if ideal else n_periods + 1, PACKET_FIELDS))
     packets_s = np.zeros((0 if ideal else n_periods + 1, PACKET_FIELDS))
@@ -113,7 +112,7 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, plant, sp, 
     x_d, xdot_d = setpoint_stage(sp, plant.human, 0, n_sub, rate)
     for k in range(n_periods + 1):
         t = k / master.sample_rate
-        q_m, v_m, q_s, v_s = x[0], x[1], x[2], x[3]
+        q_m, v_m, q_s, v_s = x[X.q_m], x[X.v_m], x[X.q_s], x[X.v_s]
         if not (math.isfinite(q_m) and math.isfinite(q_s) and math.isfinite(v_m)
                 and math.isfinite(v_s)) or max(abs(q_m), abs(q_s), abs(v_m),
                                                abs(v_s)) > DIVERGENCE_LIMIT:
@@ -124,8 +123,8 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, plant, sp, 
         if ideal:
             from_s, from_m = own_s, own_m
         else:
-            _store(packets_m, k, own_m)
-            _store(packets_s, k, own_s)
+            _store(packets_m[k], own_m)
+            _store(packets_s[k], own_s)
             from_s, held_m = _held(packets_s, received_b[k], held_m, s_initial)
             from_m, held_s = _held(packets_m, received_f[k], held_s, m_initial)
         m_state, F_m, F_pas = command(master, m_state, own_m, from_s)
@@ -142,10 +141,10 @@ def run_sites(master, slave, m_state, s_state, m_initial, s_initial, plant, sp, 
         out[F_PAS, k] = F_pas
         out[F_PAS_S, k] = F_pas_s
         out[H_ROW, k] = m_state.H
-        out[W_M, k] = x[4]
-        out[W_S, k] = x[5]
-        out[W_H, k] = x[6]
-        out[W_E, k] = x[7]
+        out[W_M, k] = x[X.W_m]
+        out[W_S, k] = x[X.W_s]
+        out[W_H, k] = x[X.W_h]
+        out[W_E, k] = x[X.W_e]
         out[E_IN_M, k] = m_state.E_in
         out[E_OUT_M, k] = m_state.E_out
         out[MARGIN_M, k] = m_state.margin
