@@ -23,6 +23,7 @@ from functools import partial
 from numba import njit
 
 from telepass.realtime.devices import Measurement
+from telepass.sim.jit import JIT
 from telepass.sim.records import from_row, reader, to_row, width, writer
 from telepass.sim.sites import Packet, SiteState, command, sense, site_from_row
 
