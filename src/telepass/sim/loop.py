@@ -71,18 +71,20 @@ def _held(packets, index, previous, initial):
         index = previous
     if index < 0:
         return initial, index
-    p = _packet(packets[index])
+    # the packet is read in each branch: read once before them (`p = _packet(row)`), the
+    # whole loop of `run_sites` compiles to code about 1.8x as slow, even with no channel
+    row = packets[index]
     if index == previous:  # nothing new: the same readings, no new energy
-        return _booked(p, 0.0, 0.0, 0.0), index
+        return _booked(_packet(row), 0.0, 0.0, 0.0), index
     if index == previous + 1:
-        return p, index
+        return _packet(row), index
     # packets were skipped (lost or overtaken): their energy still counts
     dH = dK = dR = 0.0
     for j in range(max(previous + 1, 0), index + 1):
         dH += packets[j, PACKET.dH]
         dK += packets[j, PACKET.dK]
         dR += packets[j, PACKET.dR]
-    return _booked(p, dH, dK, dR), index
+    return _booked(_packet(row), dH, dK, dR), index
 
 
 @njit(**JIT)
