@@ -93,8 +93,8 @@ def _summary(path: Path) -> str:
     """The first sentence of the module's docstring."""
     doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
     paragraph = " ".join(doc.split("\n\n")[0].split())
-    end = paragraph.find(". ")
-    return paragraph if end < 0 else paragraph[:end + 1]
+    end = re.search(r"\.\s+(?=[A-Z`])", paragraph)  # not "eq. (1)" nor "e.g. a"
+    return paragraph if end is None else paragraph[:end.start() + 1]
 
 
 def module_map(package: Path = PACKAGE) -> str:
