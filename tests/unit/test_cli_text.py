@@ -6,12 +6,12 @@ summary nor is interpreted."""
 import pytest
 from typer.testing import CliRunner
 
-import telepass
 from telepass.cli.main import app
+from telepass.config.loading import builtin_text
 
 runner = CliRunner()
 NAME = "p[/x] [bold]b[/bold] :b:"
-PAPER_TOML = telepass.config.loading.builtin_text("paper")
+PAPER_TOML = builtin_text("paper")
 
 
 @pytest.fixture

@@ -8,8 +8,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import telepass
+from telepass.config.loading import builtin_text
 
-PAPER = tomllib.loads(telepass.config.loading.builtin_text("paper"))
+PAPER = tomllib.loads(builtin_text("paper"))
 KEYS = ["name", "duration", "sample_rate", "master", "slave", "mass", "damping", "controller",
         "type", "kp", "kv", "position_scale", "force_scale", "human", "stiffness", "setpoint",
         "amplitude", "frequency", "environment", "wall_position", "segments", "start", "tdpc",

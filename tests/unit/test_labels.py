@@ -8,11 +8,12 @@ from typer.testing import CliRunner
 
 import telepass
 from telepass.cli.main import app
+from telepass.config.loading import builtin_text
 from telepass.config.presets import resolve
 from telepass.config.schema import PRESET_NAMES, Tdpc
 
 runner = CliRunner()
-PAPER_TOML = telepass.config.loading.builtin_text("paper")
+PAPER_TOML = builtin_text("paper")
 
 
 @pytest.mark.parametrize("preset", PRESET_NAMES)

@@ -5,9 +5,9 @@ import pytest
 
 import telepass
 from telepass.config import loading
-from telepass.config.loading import builtin_names
+from telepass.config.loading import builtin_names, builtin_text
 
-PAPER_TOML = telepass.config.loading.builtin_text("paper")
+PAPER_TOML = builtin_text("paper")
 
 
 def test_builtin_paper_is_table_i_and_section_vi():

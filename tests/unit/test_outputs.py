@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 
 import telepass
 from telepass.cli.main import app
+from telepass.config.loading import builtin_text
 from telepass.io import lock as outlock
 from telepass.io.lock import LOCK
 from telepass.io.outdirs import default_out, slug
@@ -74,7 +75,7 @@ def test_a_failed_write_keeps_the_old_file_and_leaves_no_partial_one(tmp_path):
 def test_scenario_files_are_data_not_code(tmp_path):
     # A value that looks like code stays a string; nothing is evaluated or imported.
     path = tmp_path / "s.toml"
-    path.write_text(telepass.config.loading.builtin_text("paper")
+    path.write_text(builtin_text("paper")
                     .replace('name = "paper"', 'name = "__import__(\'os\')"'))
     assert telepass.load_scenario(path).name == "__import__('os')"
 
