@@ -8,8 +8,15 @@ from typing import Annotated
 
 import typer
 
-SetOption = Annotated[list[str] | None, typer.Option(
-    "--set", help="Override a scenario field, e.g. controller.kp=3000 (repeatable).")]
+from telepass.cli.common import (
+    FormatOption,
+    SetOption,
+    command_line,
+    fail,
+    figure_formats,
+    new_console,
+    write_failed,
+)
 
 
 def identify_command(
@@ -22,12 +29,10 @@ def identify_command(
     out: Annotated[Path | None, typer.Option(help="Write identify.json and the Bode figure.")
                    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
-    fmt: Annotated[list[str] | None, typer.Option(
-        "--format", help="Figure format: png (default), svg or pdf (repeatable).")] = None,
+    fmt: FormatOption = None,
 ) -> None:
     """Measure h from the simulated chain (first harmonics, two experiments); compare models."""
     from telepass.analysis.identify import check_experiment, identify
-    from telepass.cli.common import command_line, fail, figure_formats, new_console, write_failed
     from telepass.config.loading import load_scenario
     from telepass.errors import ScenarioError
     from telepass.io.jsontext import to_json

@@ -8,6 +8,15 @@ from typing import Annotated
 
 import typer
 
+from telepass.cli.common import (
+    FormatOption,
+    command_line,
+    fail,
+    figure_formats,
+    new_console,
+    write_failed,
+)
+
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", help="Override a scenario field, e.g. channel.delay=0.02 (repeatable).")]
 
@@ -48,13 +57,11 @@ def loopback_command(
         help="Seconds of silence from the other process before the run stops (a crashed "
              "peer).")] = 1.0,
     set_: SetOption = None,
-    fmt: Annotated[list[str] | None, typer.Option(
-        "--format", help="Figure format: png (default), svg or pdf (repeatable).")] = None,
+    fmt: FormatOption = None,
 ) -> None:
     """Rehearse the hardware loop: master and slave sites as two processes in wall-clock time,
     UDP on 127.0.0.1, the scenario's channel impairments injected at the sender; timing.json,
     timeseries.csv, figures, and the run replayed offline."""
-    from telepass.cli.common import command_line, fail, figure_formats, new_console, write_failed
     from telepass.config.loading import load_scenario
     from telepass.config.presets import resolve
     from telepass.errors import ScenarioError
