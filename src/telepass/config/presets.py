@@ -74,6 +74,7 @@ class TdpcOptions:
     max_damping: float | str | None
     damper_location: str
     drift_gain: float = 0.0
+    energy: str = "total"  # dof > 1: "total" or "per-axis" (`telepass.sim.nd`)
     # two-layer: J, J, J, 1/sample, Ns/m, resolved (`telepass.config.schema.Tdpc.tank_levels`)
     tank_floor: float = Tdpc.model_fields["tank_floor"].default
     tank_desired: float = 1.0
@@ -153,7 +154,7 @@ def resolve(section: Tdpc, preset: str | None = None) -> TdpcOptions:
     given = tuple(key for key in TANK_KEYS
                   if getattr(section, key) != Tdpc.model_fields[key].default)
     return TdpcOptions(preset=name, alpha=section.alpha, max_damping=section.max_damping,
-                       damper_location=section.damper_location,
+                       damper_location=section.damper_location, energy=section.energy,
                        tank_floor=section.tank_floor, tank_desired=H_d, tank_max=H_max,
                        transfer_share=section.transfer_share, tanks_given=given,
                        tank_damping=section.tank_damping, **options)  # type: ignore[arg-type]

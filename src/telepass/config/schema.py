@@ -226,6 +226,9 @@ class Tdpc(_Strict):
     # `telepass.config.presets.sampled_damping_limit`); "none": unlimited, as in the paper.
     max_damping: Positive | Literal["none"] | None = None
     damper_location: Literal["master", "both"] = "master"  # "both": one at each port
+    # dof > 1: one observer on the port power F . v ("total") or one per axis ("per-axis";
+    # `telepass.sim.nd`); 1-DOF runs are the same under both
+    energy: Literal["total", "per-axis"] = "total"
     device_dynamics: bool | None = None  # None: from the preset
     master_dissipation: Dissipation | None = None
     slave_dissipation: Dissipation | None = None
