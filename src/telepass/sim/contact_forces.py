@@ -12,7 +12,10 @@ inside it) and an outward unit normal n there. Its force on the slave at q, movi
   <= 0: friction only dissipates; the spring stores 1/2 K d^2 (`spring_energy`).
 
 Vectors are 1-D arrays (or tuples) of n floats; a function that returns a vector writes it into
-`out` (length n), so that a kernel keeps its buffers and allocates nothing per RK4 stage.
+`out` (length n), so that a kernel keeps its buffers and allocates nothing per RK4 stage. The
+`...3` forms (`wall_force3`, `plane_force3`) take and return 3-tuples instead, for the n-DOF
+plant (`telepass.sim.nd.plant`), whose RK4 stages live in registers; a unit test holds them
+equal to the buffer forms.
 
 A wall's row in a wall table (`wall_table`: one row per wall, `WALL_WIDTH` columns, vectors
 padded to 3) is read by `wall_force`; its stiffness at time t comes from its segments beside
@@ -134,10 +137,16 @@ def friction_force(B_t, mu_c, v_eps, F_n, normal, v, out):
     speed = 0.0
     for i in range(len(v)):
         speed += (v[i] - v_n * normal[i]) ** 2
-    speed = math.sqrt(speed)
-    coulomb = mu_c * F_n * (math.tanh(speed / v_eps) / speed if speed > 0.0 else 1.0 / v_eps)
+    factor = friction_factor(B_t, mu_c, v_eps, F_n, math.sqrt(speed))
     for i in range(len(v)):
-        out[i] -= (B_t + coulomb) * (v[i] - v_n * normal[i])
+        out[i] -= factor * (v[i] - v_n * normal[i])
+
+
+@njit(**JIT, inline="always")
+def friction_factor(B_t, mu_c, v_eps, F_n, speed):
+    """B_t + mu_c F_n tanh(speed / v_eps) / speed: the friction per m/s of tangential speed
+    (at speed 0 its limit, mu_c F_n / v_eps, multiplies a zero v_t)."""
+    return B_t + mu_c * F_n * (math.tanh(speed / v_eps) / speed if speed > 0.0 else 1.0 / v_eps)
 
 
 @njit(**JIT)
@@ -162,6 +171,61 @@ def total_force(table, stiffnesses, q, v, normal, out):
         out[i] = 0.0
     for w in range(table.shape[0]):
         wall_force(table[w], stiffnesses[w], q, v, normal, out)
+
+
+@njit(**JIT, inline="always")
+def dot3(a, b):
+    """a . b of two 3-vectors (tuples), summed x, y, z as `dot` does."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(**JIT, inline="always")
+def plane_force3(normal, offset, K, B, q, v):
+    """The spring-damper of the plane n . q < offset on the 3-vectors q, v (tuples), no
+    friction (the paper's wall in n-D): F_n n. For n = (1, 0, 0) and q, v on the x axis it is
+    `plane_force_1d`'s force of sign +1 on x, bit for bit (0 n_y q_y and 0 n_z q_z add 0)."""
+    F_n = normal_force(K, B, offset - dot3(normal, q), dot3(normal, v))
+    return F_n * normal[0], F_n * normal[1], F_n * normal[2]
+
+
+@njit(**JIT, inline="always")
+def penetration3(row, q):
+    """`penetration` on a 3-vector q (a tuple), returning (d, the normal as a 3-tuple): no
+    buffer, for RK4 stages kept in registers. Same operations in the same order."""
+    kind = int(row[W_KIND])
+    a = (row[W_A], row[W_A + 1], row[W_A + 2])
+    if kind == PLANE:
+        return row[W_SCALAR] - dot3(a, q), a
+    if kind == BOX:
+        best, axis = row[W_B] - abs(q[0] - a[0]), 0  # the first of the nearest faces
+        depth = row[W_B + 1] - abs(q[1] - a[1])
+        if depth < best:
+            best, axis = depth, 1
+        depth = row[W_B + 2] - abs(q[2] - a[2])
+        if depth < best:
+            best, axis = depth, 2
+        side = -1.0 if q[axis] < a[axis] else 1.0
+        return best, (side if axis == 0 else 0.0, side if axis == 1 else 0.0,
+                      side if axis == 2 else 0.0)
+    r = math.sqrt((q[0] - a[0]) ** 2 + (q[1] - a[1]) ** 2 + (q[2] - a[2]) ** 2)
+    if r > 0.0:
+        return row[W_SCALAR] - r, ((q[0] - a[0]) / r, (q[1] - a[1]) / r, (q[2] - a[2]) / r)
+    return row[W_SCALAR] - r, (1.0, 0.0, 0.0)
+
+
+@njit(**JIT, inline="always")
+def wall_force3(row, K, q, v):
+    """`wall_force` on 3-vectors (tuples): the force (a 3-tuple) of table row `row` at
+    stiffness K on the slave at q, v; (0, 0, 0) out of contact."""
+    d, n = penetration3(row, q)
+    if d <= 0.0:
+        return 0.0, 0.0, 0.0
+    v_n = dot3(n, v)
+    F_n = normal_force(K, row[W_DAMPING], d, v_n)
+    t = (v[0] - v_n * n[0], v[1] - v_n * n[1], v[2] - v_n * n[2])
+    f = friction_factor(row[W_VISCOUS], row[W_COULOMB], row[W_VEPS], F_n,
+                        math.sqrt(t[0] ** 2 + t[1] ** 2 + t[2] ** 2))
+    return F_n * n[0] - f * t[0], F_n * n[1] - f * t[1], F_n * n[2] - f * t[2]
 
 
 def wall_row(wall) -> np.ndarray:
