@@ -28,6 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from telepass.analysis.axes import wall_normal
 from telepass.config.devices import device_axes
@@ -62,10 +63,39 @@ class PlantND(NamedTuple):
     wall_damping: float  # Ns/m, along its normal, in contact only
     starts: np.ndarray  # s, the paper wall's stiffness segments
     stiffnesses: np.ndarray  # N/m
+
+
+class WalledPlantND(NamedTuple):
+    """A `PlantND` (its fields first, in order) with further walls. A type of its own, as
+    the 1-DOF `WalledPlant`: numba compiles a run with further walls apart, and the paper's
+    RK4 stage keeps no trace of them (measured with benchmarks/bench_plant_nd.py: the wall
+    loop, even never entered, made the 15 s paper plant 6x as slow, 3.6 -> 22 ms)."""
+
+    master_mass: Vec[N_AXES]
+    master_inverse: Vec[N_AXES * N_AXES]
+    master_full: bool
+    master_damping: Vec[N_AXES]
+    slave_mass: Vec[N_AXES]
+    slave_inverse: Vec[N_AXES * N_AXES]
+    slave_full: bool
+    slave_damping: Vec[N_AXES]
+    q_m0: Vec[N_AXES]
+    q_s0: Vec[N_AXES]
+    human_stiffness: float
+    human_damping: float
+    wall_normal: Vec[N_AXES]
+    wall_position: float
+    wall_damping: float
+    starts: np.ndarray
+    stiffnesses: np.ndarray
     walls: np.ndarray  # `contact_forces.wall_table` of the further walls, flat (w * WALL_WIDTH)
     wall_starts: np.ndarray  # s, wall w's segments at w * wall_slots ... (inf past its last)
     wall_stiffnesses: np.ndarray  # N/m, likewise
     wall_slots: int  # segment slots per further wall
+
+
+if WalledPlantND._fields[:len(PlantND._fields)] != PlantND._fields:
+    raise TypeError("WalledPlantND must begin with the fields of PlantND, in order")
 
 
 class PlantStateND(NamedTuple):
@@ -86,6 +116,7 @@ X_ND = columns(PlantStateND)  # X_ND.q_s + 1: the column of q_s's y component
 read_state_nd = reader(PlantStateND, inline=True)
 store_state_nd = writer(PlantStateND)
 plant_from_row_nd = reader(PlantND)
+walled_plant_from_row_nd = reader(WalledPlantND)
 
 
 def _padded(values, fill: float = 0.0) -> tuple[float, ...]:
@@ -104,21 +135,12 @@ def _device(axes) -> dict[str, object]:
             "full": full, "damping": _padded(axes.damping)}
 
 
-def plant_nd(scenario) -> PlantND:
-    """The scenario's devices, operator and walls as `rk4_period_nd` takes them."""
+def plant_nd(scenario) -> PlantND | WalledPlantND:
+    """The scenario's devices, operator and walls as `rk4_period_nd` takes them: a
+    `WalledPlantND` where there are further walls."""
     env, dof = scenario.environment, scenario.dof
     m, s = (_device(device_axes(scenario, site)) for site in ("master", "slave"))
-    table = wall_table(env.walls) if env.walls else np.zeros((0, WALL_WIDTH))
-    if dof == 2:  # no face of a box along the absent z axis
-        table[:, W_B + 2] = np.inf
-    schedules = [wall.schedule() for wall in env.walls]
-    slots = max((len(seg) for seg in schedules), default=0)
-    starts = np.full((len(schedules), slots), np.inf)
-    stiffnesses = np.zeros((len(schedules), slots))
-    for w, segments in enumerate(schedules):
-        starts[w, :len(segments)] = [seg.start for seg in segments]
-        stiffnesses[w, :len(segments)] = [seg.stiffness for seg in segments]
-    return PlantND(
+    base = PlantND(
         master_mass=m["mass"], master_inverse=m["inverse"], master_full=m["full"],
         master_damping=m["damping"], slave_mass=s["mass"], slave_inverse=s["inverse"],
         slave_full=s["full"], slave_damping=s["damping"],
@@ -129,9 +151,21 @@ def plant_nd(scenario) -> PlantND:
         wall_normal=_padded(wall_normal(scenario)), wall_position=float(env.wall_position),
         wall_damping=float(env.damping),
         starts=np.array([seg.start for seg in env.segments], dtype=float),
-        stiffnesses=np.array([seg.stiffness for seg in env.segments], dtype=float),
-        walls=table.ravel().copy(), wall_starts=starts.ravel(),
-        wall_stiffnesses=stiffnesses.ravel(), wall_slots=slots)
+        stiffnesses=np.array([seg.stiffness for seg in env.segments], dtype=float))
+    if not env.walls:
+        return base
+    table = wall_table(env.walls)
+    if dof == 2:  # no face of a box along the absent z axis
+        table[:, W_B + 2] = np.inf
+    schedules = [wall.schedule() for wall in env.walls]
+    slots = max(len(seg) for seg in schedules)
+    starts = np.full((len(schedules), slots), np.inf)
+    stiffnesses = np.zeros((len(schedules), slots))
+    for w, segments in enumerate(schedules):
+        starts[w, :len(segments)] = [seg.start for seg in segments]
+        stiffnesses[w, :len(segments)] = [seg.stiffness for seg in segments]
+    return WalledPlantND(*base, walls=table.ravel(), wall_starts=starts.ravel(),
+                         wall_stiffnesses=stiffnesses.ravel(), wall_slots=slots)
 
 
 def initial_state_nd(plant: PlantND) -> np.ndarray:
@@ -208,9 +242,14 @@ def setpoint_stage_nd(sp, i):
     return (sp[i, 0], sp[i, 1], sp[i, 2]), (sp[i, 3], sp[i, 4], sp[i, 5])
 
 
-@njit(**JIT, inline="always")
-def _further_walls(plant, t, q, v, F):
-    """F plus the force of every further wall at stiffness now (its last started segment)."""
+def _further(plant, t, q, v, F):
+    """F with the further walls' forces added: a `PlantND` has none (F itself). Compiled,
+    the choice is made by type (`_further_typed`); this is the uncompiled form."""
+    return _with_walls(plant, t, q, v, F) if type(plant) is WalledPlantND else F
+
+
+def _with_walls(plant, t, q, v, F):
+    """F plus the force of every further wall at its stiffness now (last started segment)."""
     S = plant.wall_slots
     for w in range(plant.walls.shape[0] // WALL_WIDTH):
         K = stiffness_at(plant.wall_starts[w * S:(w + 1) * S],
@@ -218,6 +257,14 @@ def _further_walls(plant, t, q, v, F):
         f = wall_force3(plant.walls[w * WALL_WIDTH:(w + 1) * WALL_WIDTH], K, q, v)
         F = (F[0] + f[0], F[1] + f[1], F[2] + f[2])
     return F
+
+
+@overload(_further, jit_options=JIT)
+def _further_typed(plant, t, q, v, F):
+    """`_further` for numba: chosen by the type of `plant` when it compiles."""
+    if getattr(plant, "instance_class", None) is not WalledPlantND:
+        return lambda plant, t, q, v, F: F
+    return _with_walls
 
 
 @njit(**JIT, inline="always")
@@ -230,7 +277,7 @@ def port_forces_nd(t, q_m, v_m, q_s, v_s, plant, xd, xdotd):
     F_e = plane_force3(plant.wall_normal, plant.wall_position,
                        stiffness_at(plant.starts, plant.stiffnesses, t), plant.wall_damping,
                        q_s, v_s)
-    return F_h, _further_walls(plant, t, q_s, v_s, F_e)
+    return F_h, _further(plant, t, q_s, v_s, F_e)
 
 
 @njit(**JIT, inline="always")
