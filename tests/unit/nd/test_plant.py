@@ -26,23 +26,39 @@ from telepass.sim.simulate import plant, plant_substeps
 STATE_1D = ("q_m", "v_m", "q_s", "v_s")
 
 
-def _held_forces(name="paper"):
+# tests/unit/test_walls_1dof.py's slot: an upper wall at q = +0.2 (normal -1), soft then
+# stiff, damped; in 3-D its normal is -x and its friction (none along x) stays 0
+UPPER = {"type": "plane", "normal": [-1.0], "offset": -0.2, "damping": 5.0,
+         "friction_viscous": 3.0, "friction_coulomb": 0.2,
+         "segments": [{"start": 0.0, "stiffness": 1000.0}, {"start": 5.0, "stiffness": 3000.0}]}
+SLOT = {"duration": 8.0, "environment.walls": [UPPER]}
+
+
+def _in_3d(overrides, dof):
+    walls = [{**w, "normal": w["normal"] + [0.0] * (dof - 1)}
+             for w in overrides.get("environment.walls", [])]
+    return {**overrides, "dof": dof, **({"environment.walls": walls} if walls else {})}
+
+
+def _held_forces(overrides):
     """Master and slave forces of a 1-DOF run per period (command plus passivity controller;
-    any sequence drives both plants alike, this one presses the wall as the paper does)."""
-    r = telepass.simulate(name)
+    any sequence drives both plants alike, this one presses the walls as the paper does)."""
+    r = telepass.simulate("paper", overrides=overrides)
     s = r.series
     return r, np.asarray(s["F_m"]) + np.asarray(s["F_pas"]), (np.asarray(s["F_s"])
                                                               + np.asarray(s["F_pas_s"]))
 
 
-@pytest.mark.parametrize("dof", [3, 2])
-def test_paper_length_sequence_is_the_1dof_plant_on_x_bit_for_bit(dof):
+@pytest.mark.parametrize(("dof", "overrides"), [(3, {}), (2, {}), (3, SLOT)],
+                         ids=["dof3", "dof2", "dof3-slot"])
+def test_paper_length_sequence_is_the_1dof_plant_on_x_bit_for_bit(dof, overrides):
     """nd-spec "Equivalences" 2 for the plant: isotropic devices, the paper wall of normal
-    +x, the sine along x, forces along x: every period's x state == the 1-DOF `_rk4_period`'s
-    (floats compared with ==), y and z exactly 0."""
-    r, Fm, Fs = _held_forces()
+    +x (and the slot's upper wall of normal -x, with friction), the sine along x, forces
+    along x: every period's x state == the 1-DOF `_rk4_period`'s (floats compared with ==),
+    y and z exactly 0."""
+    r, Fm, Fs = _held_forces(overrides)
     sc1 = r.scenario
-    sc = load_scenario("paper", [f"dof={dof}"])
+    sc = load_scenario("paper", _in_3d(overrides, dof))
     n_sub = substeps_nd(sc)
     assert n_sub == plant_substeps(sc1)
     T, rate = 1.0 / sc.sample_rate, float(sc.sample_rate)
@@ -64,6 +80,27 @@ def test_paper_length_sequence_is_the_1dof_plant_on_x_bit_for_bit(dof):
         assert np.array_equal(nds[:, getattr(X_ND, name)], ones[:, getattr(X, name)]), name
     # the sequence is the paper's: the slave pressed the wall at -0.2 m, the wall did work
     assert ones[:, X.q_s].min() < sc.environment.wall_position and ones[-1, X.W_e] != 0.0
+    if overrides:  # and the upper wall at +0.2 m
+        assert ones[:, X.q_s].max() > 0.2
+
+
+def test_plant_nd_embeds_dof_2_in_three_axes():
+    """z: 1 kg, no damping, at 0; the normal padded with 0; a wall's segments in slots (inf
+    past its last), a box's z half extent infinite."""
+    box = {"type": "box", "centre": [0.1, 0.0], "half_extents": [0.02, 0.03], "stiffness": 9.0}
+    sc = load_scenario("paper", {**_in_3d(SLOT, 2), "slave.mass": [0.5, 0.7],
+                                 "environment.wall_normal": [0.6, 0.8],
+                                 "environment.walls": _in_3d(SLOT, 2)["environment.walls"]
+                                 + [box]})
+    p = plant_nd(sc)
+    assert p.slave_mass == (0.5, 0.7, 1.0) and p.slave_damping == (11.0, 11.0, 0.0)
+    assert p.master_mass == (0.64, 0.64, 1.0) and not p.master_full
+    assert p.wall_normal == (0.6, 0.8, 0.0) and p.q_s0 == (0.0, 0.0, 0.0)
+    assert p.wall_slots == 2 and len(p.walls) == 2 * 12
+    assert p.wall_starts.tolist() == [0.0, 5.0, 0.0, math.inf]
+    assert p.wall_stiffnesses.tolist() == [1000.0, 3000.0, 9.0, 0.0]
+    assert p.walls[12 + 9:12 + 12].tolist() == [0.02, 0.03, math.inf]
+    assert type(plant_nd(load_scenario("paper", ["dof=2"]))).__name__ == "PlantND"
 
 
 def test_coupled_inertia_accelerates_as_its_inverse_says():
