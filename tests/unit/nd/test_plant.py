@@ -15,7 +15,9 @@ from telepass.sim.nd.plant import (
     diverged_nd,
     initial_state_nd,
     plant_nd,
+    port_forces_nd,
     rk4_period_nd,
+    setpoint_table_bytes_nd,
     setpoint_table_nd,
     substeps_nd,
 )
@@ -156,6 +158,24 @@ def test_setpoint_table_is_the_1dof_table_along_x_and_the_direction_otherwise():
     np.testing.assert_array_equal(tilted[:, :2], np.outer(one[0], u))
     np.testing.assert_array_equal(tilted[:, 3:5], np.outer(one[1], u))
     assert not tilted[:, [2, 5]].any()  # dof = 2: z stays 0
+
+
+def test_port_forces_on_hand_computed_values():
+    """K_h = 20 N/m, B_h = 4 Ns/m per axis: F_h = (20 0.1 - 4 0.1, 20 0.2 + 4 0.1, -20 0.05)
+    = (1.6, 4.4, -1.0) N. The paper wall of normal (0.6, 0.8, 0) at -0.2 m, the slave at
+    (-0.3, -0.1, 0): d = -0.2 - (-0.18 - 0.08) = 0.06 m, F_e = 450 N/m 0.06 m n = 27 n N
+    before 7.8 s, 2000 0.06 = 120 n N after (the paper's segments, no wall damping)."""
+    sc = load_scenario("paper", {"dof": 3, "environment.wall_normal": [0.6, 0.8, 0.0]})
+    p = plant_nd(sc)
+    for t, F_n in ((1.0, 27.0), (8.0, 120.0)):
+        F_h, F_e = port_forces_nd(t, (0.0, 0.0, 0.05), (0.1, 0.0, 0.0), (-0.3, -0.1, 0.0),
+                                  (0.5, -0.2, 0.3), p, (0.1, 0.2, 0.0), (0.0, 0.1, 0.0))
+        np.testing.assert_allclose(F_h, (1.6, 4.4, -1.0), rtol=1e-14)
+        np.testing.assert_allclose(F_e, (0.6 * F_n, 0.8 * F_n, 0.0), rtol=1e-12)
+    # out of contact: nothing
+    assert port_forces_nd(1.0, (0.0,) * 3, (0.0,) * 3, (0.0,) * 3, (0.0,) * 3, p, (0.0,) * 3,
+                          (0.0,) * 3)[1] == (0.0, 0.0, 0.0)
+    assert setpoint_table_bytes_nd(sc.n_samples, 2) == setpoint_table_nd(sc, 2).nbytes
 
 
 def test_divergence_on_any_component():

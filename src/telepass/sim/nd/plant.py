@@ -236,6 +236,11 @@ def setpoint_table_nd(scenario, n_sub: int) -> np.ndarray:
     return table
 
 
+def setpoint_table_bytes_nd(n_samples: int, n_sub: int) -> int:
+    """Bytes of `setpoint_table_nd`'s table (a run's memory budget counts it)."""
+    return stage_count(n_samples, n_sub) * 2 * N_AXES * 8
+
+
 @njit(**JIT, inline="always")
 def setpoint_stage_nd(sp, i):
     """(x_d, xdot_d), two 3-tuples, at stage i of `setpoint_table_nd`."""
