@@ -4,7 +4,9 @@
 Run: .venv/bin/python benchmarks/bench_plant_nd.py [--repeat N]
 Both are driven by the same held forces (a 1-DOF `paper` run's, along x) from a compiled
 loop over the periods, so the times are the plant's own; the n-DOF plant also with a corner
-of two further planes with friction and a sphere (the wall loop's cost).
+of two further planes with friction and a sphere (the wall loop's cost). On a shared
+machine a run is preempted in whole scheduler ticks (seen as times of 3, 7, 11 ms for one
+3 ms loop): compare the fastest where the medians are far apart.
 """
 
 from __future__ import annotations
@@ -49,8 +51,9 @@ def _run_nd(T, n_sub, x, p, sp, Fm, Fs):
 
 
 def medians(fns: dict, repeat: int) -> dict:
-    """Median seconds of each function, after a warm-up, the repeats interleaved (the
-    machine is shared: a slow spell then slows every one alike)."""
+    """(median, fastest) seconds of each function, after a warm-up, the repeats interleaved
+    (on a shared machine a slow spell then slows every one alike; the fastest is the least
+    disturbed)."""
     for fn in fns.values():
         fn()  # warm-up: compiles
     times: dict = {name: [] for name in fns}
@@ -59,7 +62,7 @@ def medians(fns: dict, repeat: int) -> dict:
             t0 = time.perf_counter()
             fn()
             times[name].append(time.perf_counter() - t0)
-    return {name: statistics.median(t) for name, t in times.items()}
+    return {name: (statistics.median(t), min(t)) for name, t in times.items()}
 
 
 def main() -> None:
@@ -86,12 +89,12 @@ def main() -> None:
         fns[label] = lambda p=p, sp=sp, m=m: _run_nd(T, m, initial_state_nd(p), p, sp, Fm, Fs)
     times = medians(fns, args.repeat)
     print(f"paper plant: {sc1.duration:g} s at {rate:g} Hz, {n_sub} RK4 steps per period "
-          f"(1-DOF), median of {args.repeat} after a warm-up")
-    one = times["1-DOF _rk4_period"]
-    for label, t in times.items():
-        extra = f"  ({t / one:.2f}x, {steps[label]} RK4 steps)" if label in steps else ""
-        print(f"  {label:28s} {t * 1e3:7.2f} ms{extra}")
-
+          f"(1-DOF), median (fastest) of {args.repeat} after a warm-up")
+    one, one_min = times["1-DOF _rk4_period"]
+    for label, (t, t_min) in times.items():
+        extra = (f"  ({t / one:.2f}x; fastest {t_min / one_min:.2f}x, {steps[label]} RK4 steps)"
+                 if label in steps else "")
+        print(f"  {label:28s} {t * 1e3:7.2f} ms ({t_min * 1e3:6.2f}){extra}")
 
 if __name__ == "__main__":
     main()

@@ -69,7 +69,9 @@ class WalledPlantND(NamedTuple):
     """A `PlantND` (its fields first, in order) with further walls. A type of its own, as
     the 1-DOF `WalledPlant`: numba compiles a run with further walls apart, and the paper's
     RK4 stage keeps no trace of them (measured with benchmarks/bench_plant_nd.py: the wall
-    loop, even never entered, made the 15 s paper plant 6x as slow, 3.6 -> 22 ms)."""
+    loop, even never entered, made the 15 s paper plant 6x as slow, 3.6 -> 22 ms). The
+    walls' call per stage is not inlined (an inlined overload made it ~1.5x faster but
+    numba warns about its IR at every compile)."""
 
     master_mass: Vec[N_AXES]
     master_inverse: Vec[N_AXES * N_AXES]
