@@ -113,6 +113,13 @@ def _walls_of(p, t):
     return rows
 
 
+def _inertia(p, site):
+    """M of a site's device, kg (a full one from its inverse)."""
+    if getattr(p, f"{site}_full"):
+        return np.linalg.inv(np.reshape(getattr(p, f"{site}_inverse"), (3, 3)))
+    return np.diag(getattr(p, f"{site}_mass"))
+
+
 def _energies(p, x, t):
     """(kinetic, spring energy, J; power dissipated by the devices, by the walls, W) at state
     row x, from the buffer-form wall functions (not the plant's): devices B v^2 per axis; a
@@ -120,7 +127,7 @@ def _energies(p, x, t):
     -F . v - dU/dt."""
     v_m, v_s = x[X_ND.v_m:X_ND.v_m + 3], x[X_ND.v_s:X_ND.v_s + 3]
     q_s = x[X_ND.q_s:X_ND.q_s + 3]
-    kinetic = 0.5 * (np.array(p.master_mass) @ v_m ** 2 + np.array(p.slave_mass) @ v_s ** 2)
+    kinetic = 0.5 * (v_m @ _inertia(p, "master") @ v_m + v_s @ _inertia(p, "slave") @ v_s)
     devices = np.array(p.master_damping) @ v_m ** 2 + np.array(p.slave_damping) @ v_s ** 2
     spring = walls = 0.0
     for row, K in _walls_of(p, t):
@@ -151,13 +158,19 @@ def _trapezoid(power, rate):
     return np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) / rate)])
 
 
-@pytest.mark.parametrize("walls", [TILTED, CORNER], ids=["tilted", "corner"])
-def test_the_plant_conserves_energy_with_friction(walls):
+COUPLED = {"slave.mass": None,  # positive definite: eigenvalues 0.43, 0.54, 0.94 kg
+           "slave.inertia": [[0.61, 0.2, 0.0], [0.2, 0.8, 0.1], [0.0, 0.1, 0.5]]}
+
+
+@pytest.mark.parametrize(("walls", "device"), [(TILTED, {}), (CORNER, {}), (CORNER, COUPLED)],
+                         ids=["tilted", "corner", "corner-coupled-slave"])
+def test_the_plant_conserves_energy_with_friction(walls, device):
     """The work of the sources, W_h + W_m + W_s (RK4-integrated by the plant), = kinetic +
     spring energy + dissipated (device damping, wall damping and friction: trapezoid of the
     power at the samples, from the buffer-form wall functions), and the walls' own balance
     -W_e = spring energy + their dissipation; over 2 s at 10 kHz, the paper's wall tilted
-    too. The slave is pushed into the walls and slides along them: friction does work.
+    too; a slave of coupled inertia as well (kinetic energy 1/2 v^T M v). The slave is
+    pushed into the walls and slides along them: friction does work.
     The corner's second wall stiffens from 1000 to 3000 N/m at 0.5 s while pressed: the
     energy that stores at once is in the budget (`_switched`). Tolerance: the trapezoid's
     error, ~1e-8 J but up to T/2 times the jump of the wall damper's power at a contact
@@ -166,8 +179,9 @@ def test_the_plant_conserves_energy_with_friction(walls):
     sc = load_scenario("paper", {"dof": 3, "sample_rate": 10000.0, "duration": 2.0,
                                  "environment.wall_position": -0.015,
                                  "environment.wall_normal": [1.0, 1.0, 0.0],
-                                 "environment.walls": walls})
+                                 "environment.walls": walls, **device})
     p, states = _drive(sc, 20000, _push)
+    assert p.slave_full == bool(device)
     t = np.arange(len(states)) / sc.sample_rate
     rows = np.array([_energies(p, x, ti) for x, ti in zip(states, t, strict=True)])
     kinetic, spring, devices, by_walls = rows.T
