@@ -72,13 +72,23 @@ def _quadratic(F, b, A):
 
 
 @njit(**JIT, inline="always")
-def _fit(F, b, A, allowed, sigma):
-    """`fit_vec` on its bound's terms (`_terms`) and allowed = max(margin, 0) / T."""
+def _along(R, u):
+    """u^T R u as sum_i sum_j (u_i u_j) R_ij, x, y, z: for a diagonal R the spec's
+    sum_i (u_i u_i) R_ii bit for bit (the zero terms add exactly)."""
+    return ((((u[0] * u[0]) * R[0] + (u[0] * u[1]) * R[1]) + (u[0] * u[2]) * R[2])
+            + (((u[1] * u[0]) * R[3] + (u[1] * u[1]) * R[4]) + (u[1] * u[2]) * R[5])
+            + (((u[2] * u[0]) * R[6] + (u[2] * u[1]) * R[7]) + (u[2] * u[2]) * R[8]))
+
+
+@njit(**JIT, inline="always")
+def _fit(F, b, A, R, allowed, sigma):
+    """`fit_vec` on its bound's terms (`_terms`: b, A = CUT_REACH R) and
+    allowed = max(margin, 0) / T."""
     size = norm(F)
     if _quadratic(F, b, A) + sigma * size <= allowed or size == 0.0:
         return F
     u = (F[0] / size, F[1] / size, F[2] / size)
-    a_u = dot(u, matvec(A, u))
+    a_u = CUT_REACH * _along(R, u)
     t = min(size, _root(a_u, dot(u, b) + sigma, allowed))
     return (u[0] * t, u[1] * t, u[2] * t)
 
@@ -90,7 +100,7 @@ def fit_vec(F, v_next, T, margin, F_before, reach, sigma):
     `fit_output`. `reach` is R = 0.5 T M^-1 (9-tuple), `sigma` the prediction's error
     (`prediction_error_nd`)."""
     b, A = _terms(v_next, F_before, reach)
-    return _fit(F, b, A, max(margin, 0.0) / T, sigma)
+    return _fit(F, b, A, reach, max(margin, 0.0) / T, sigma)
 
 
 @njit(**JIT)
@@ -124,7 +134,7 @@ def slave_correction_nd(F, v_next, T, margin, S, S_inv, F_before, reach, sigma):
     if is_diagonal(S) and S[0] == 0.0 and S[4] == 0.0 and S[8] == 0.0:
         return F, ZERO, 0.0
     b, A = _terms(v_next, F_before, reach)
-    target = _fit(F, b, A, max(margin, 0.0) / T, sigma)
+    target = _fit(F, b, A, reach, max(margin, 0.0) / T, sigma)
     if target[0] == F[0] and target[1] == F[1] and target[2] == F[2]:
         return F, ZERO, 0.0  # nothing cut: no rounding of the difference booked as refused
     refused = T * (_quadratic(F, b, A) + sigma * norm(F) - _quadratic(target, b, A)
