@@ -62,6 +62,5 @@ def test_along_one_axis_the_1dof_operations_bit_for_bit(x, y, axis, limit):
     assert norm(a) == abs(x)
     assert add(a, b)[axis] == x + y and sub(a, b)[axis] == x - y
     assert saturate_nd(a, along(axis, limit), INF)[axis] == saturate(x, limit)
-    # a norm limit acts on one axis as the per-axis one (x scaled by limit/|x|: rounding only)
-    assert math.isclose(abs(saturate_nd(a, (INF, INF, INF), limit)[axis]), min(abs(x), limit),
-                        rel_tol=1e-15)
+    # a norm limit acts on one axis as the per-axis one: (x / |x|) limit = +-limit exactly
+    assert saturate_nd(a, (INF, INF, INF), limit) == along(axis, saturate(x, limit))

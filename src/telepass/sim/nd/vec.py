@@ -80,9 +80,13 @@ def is_diagonal(A):
 @njit(**JIT, inline="always")
 def saturate_nd(F, max_force, max_force_norm):
     """The actuator limit: each axis clipped to its `max_force` (1-DOF `saturate`), then, when
-    |F| exceeds `max_force_norm`, F scaled by max_force_norm / |F| (its direction kept).
-    inf: no limit (per axis, or on the norm)."""
+    |F| exceeds `max_force_norm`, F scaled to that norm along its direction, (F_i / |F|) limit
+    (on one axis exactly +-limit, the 1-DOF `saturate`'s value). inf: no limit (per axis, or
+    on the norm)."""
     held = (saturate(F[0], max_force[0]), saturate(F[1], max_force[1]),
             saturate(F[2], max_force[2]))
     size = norm(held)
-    return scale(held, max_force_norm / size) if size > max_force_norm else held
+    if size > max_force_norm:
+        return ((held[0] / size) * max_force_norm, (held[1] / size) * max_force_norm,
+                (held[2] / size) * max_force_norm)
+    return held
