@@ -61,7 +61,7 @@ def run(
     try:
         formats = figure_formats(fmt)
         sc = load_scenario(scenario or "paper", set_ or [])
-        require_time_domain(sc)
+        require_time_domain(sc, n_dof=True)
         seed_values = seed_list(sc, seeds)
         presets = tdpc or (MAIN_JOB_PRESETS if scenario is None else [sc.tdpc.preset])
         labels = [resolve(sc.tdpc, p).label for p in presets]  # what each run is called

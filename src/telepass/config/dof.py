@@ -1,8 +1,9 @@
-"""Which scenarios the time-domain commands run: 1-DOF, with a set-point the kernel knows.
+"""Which scenarios the time-domain commands run: the set-points and axes each path knows.
 
-The kernel (`telepass.sim.loop`), the batch path and the real-time sites are 1-DOF in this
-version; a scenario with `dof` > 1, or with an n-D set-point type, is refused by them in one
-line, and `telepass design` analyses it (`telepass.analysis.axes`).
+`telepass.simulate` and `telepass run` run any `dof` (dof > 1: `telepass.sim.nd`, every
+set-point type of `telepass.sim.setpoints_nd`); the 1-DOF kernel (`telepass.sim.loop`) runs
+the set-points `KERNEL_SETPOINTS`. The batch path and the real-time sites are 1-DOF in this
+version: they refuse a scenario with `dof` > 1 in one line (`require_time_domain`).
 """
 
 from __future__ import annotations
@@ -17,9 +18,12 @@ if TYPE_CHECKING:
 KERNEL_SETPOINTS = ("sine", "constant")
 
 
-def require_time_domain(scenario: Scenario) -> None:
-    """Raise a `ScenarioError` unless the time-domain kernel runs `scenario`."""
+def require_time_domain(scenario: Scenario, n_dof: bool = False) -> None:
+    """Raise a `ScenarioError` unless the time-domain kernel runs `scenario`; `n_dof`: the
+    caller runs dof > 1 too (`telepass.sim.nd`, any set-point type there)."""
     source = f"scenario '{scenario.name}'"
+    if n_dof and scenario.dof > 1:
+        return
     if scenario.dof != 1:
         raise ScenarioError(source, "dof", f"{scenario.dof} axes: the time-domain kernel is "
                             f"1-DOF in this version; telepass design analyses it")

@@ -104,8 +104,9 @@ class TdpcOptions:
         A key counts when it differs from the preset's own value (REFINEMENTS order), e.g.
         `standard+device_dynamics=true`, then a per-port preset's drift gain if not its own
         (`DRIFT_GAIN`) and the two-layer preset's tank keys set in [tdpc] off their schema
-        defaults (`two-layer+tank_desired=2`; a derived H_d is not named); `none` has no
-        balance to refine and stays `none`.
+        defaults (`two-layer+tank_desired=2`; a derived H_d is not named), then
+        `energy=per-axis` under per-axis energy; `none` has no balance to refine and stays
+        `none`.
         """
         own = PRESETS[self.preset]
         if not own["enabled"]:
@@ -116,6 +117,8 @@ class TdpcOptions:
             changed.append(f"drift_gain={self.drift_gain:g}")
         if self.two_layer:
             changed += [f"{key}={getattr(self, key):g}" for key in self.tanks_given]
+        if self.energy == "per-axis":  # dof > 1: one observer per axis (`telepass.sim.nd`)
+            changed.append("energy=per-axis")
         return "+".join([self.preset, *changed])
 
 

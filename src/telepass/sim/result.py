@@ -12,6 +12,7 @@ import numpy as np
 from telepass.config.presets import TdpcOptions
 from telepass.config.schema import Scenario
 from telepass.sim.signals import SIGNALS, UNITS
+from telepass.sim.signals_nd import unit
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -47,16 +48,22 @@ class Result:
         raise AttributeError(f"{type(self).__name__!r} has no attribute {name!r} (signals: "
                              f"{', '.join(SIGNALS)})")
 
+    @property
+    def dof(self) -> int:
+        """The run's translational axes (`scenario.dof`; dof > 1 adds `q_m_x` ... to series)."""
+        return self.scenario.dof
+
     @classmethod
     def from_kernel(cls, scenario: Scenario, tdpc: TdpcOptions, out: np.ndarray,
-                    n_valid: int) -> Result:
-        """The run in `out` (`run_sites`'s array, SIGNALS x samples): its rows become the
-        Result's arrays, without a copy, so `out` must not be reused."""
+                    n_valid: int, names: tuple[str, ...] = SIGNALS) -> Result:
+        """The run in `out` (the kernel's array, one row per name of `names`, SIGNALS first:
+        `telepass.sim.signals_nd.signal_names`): its rows become the Result's arrays, without
+        a copy, so `out` must not be reused."""
         from telepass.metrics.summary import kernel_metrics
 
         n_total = out.shape[1]
         # rows of `out` (C order: each is contiguous), not copies: `out` is the run's own
-        series = {name: out[i, :n_valid] for i, name in enumerate(SIGNALS)}
+        series = {name: out[i, :n_valid] for i, name in enumerate(names)}
         t = np.arange(n_valid) / scenario.sample_rate
         return cls(scenario=scenario, tdpc=tdpc, t=t, series=series,
                    diverged=n_valid < n_total,
@@ -71,7 +78,7 @@ class Result:
         path = Path(path)
         arrays = self.arrays()
         with path.open("w", newline="", encoding="utf-8") as fh:
-            csv.writer(fh).writerow(f"{name} [{UNITS[name]}]" for name in arrays)
+            csv.writer(fh).writerow(f"{name} [{unit(name)}]" for name in arrays)
             for start in range(0, len(self.t), CSV_BLOCK):  # bounded memory for long runs
                 # each float as repr() writes it, column by column (the csv module's own text)
                 columns = [list(map(repr, a[start:start + CSV_BLOCK].tolist()))
@@ -89,7 +96,7 @@ class Result:
 
         arrays = self.arrays()
         time = xr.Variable("time", arrays.pop("t"), attrs={"units": UNITS["t"]})
-        data = {name: xr.Variable("time", values, attrs={"units": UNITS[name]})
+        data = {name: xr.Variable("time", values, attrs={"units": unit(name)})
                 for name, values in arrays.items()}
         attrs = {"title": f"telepass run of '{self.scenario.name}', TDPC '{self.tdpc.label}'",
                  **header(self.scenario), "label": self.tdpc.label,

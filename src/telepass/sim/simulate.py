@@ -33,6 +33,10 @@ def simulate(scenario: Scenario | str, tdpc: str | None = None,
     if overrides or not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario, overrides, override_source)
     options = resolve(scenario.tdpc, tdpc)  # refuses an unknown preset
+    if scenario.dof > 1:  # the n-DOF run (`telepass.sim.nd`)
+        from telepass.sim.nd.build import simulate_nd
+
+        return simulate_nd(scenario, options)
     inputs = site_inputs(scenario, options)  # refuses a run too large, before allocating
     compiled = coldstart.compiled()
     coldstart.announce(compiled)  # after every check, so an error stays one line
