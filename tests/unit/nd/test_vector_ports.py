@@ -4,7 +4,7 @@
 import math
 
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from telepass.sim.nd.vector_ports import (
@@ -162,6 +162,23 @@ def test_master_force_nd_is_master_force_along_one_axis(i, f, v, vn, dt, W, harv
        sigma)
 def test_slave_correction_nd_is_slave_correction_along_one_axis(i, f, vn, dt, W, sens, fb, M, s):
     target, c, refused = slave_correction(f, vn, dt, W, sens, fb, 0.5 * dt / M, s)
+    S = (sens, 0.0, 0.0, 0.0, sens, 0.0, 0.0, 0.0, sens)
+    got = slave_correction_nd(along(i, f), along(i, vn), dt, W, S, (math.nan,) * 9,
+                              along(i, fb), reach_for(i, dt, M, 3.0), s)
+    assert got == (along(i, target), along(i, c), refused)
+
+
+@given(axis, force, speed, period, st.floats(0.0, 0.999), st.floats(0.01, 100.0), force, mass,
+       sigma)
+def test_a_cut_slave_refuses_what_the_1dof_slave_refuses(i, f, vn, dt, share, sens, fb, M, s):
+    # a margin below the predicted output bound g(F) T (by hand: F (b + 2 reach F) + s |F|,
+    # b = v_next - reach F_before), so that F is cut and the refusal's rounding is compared
+    reach = 0.5 * dt / M
+    g = f * (vn - reach * fb + 2.0 * reach * f) + s * abs(f)
+    assume(g > 0.0)
+    W = share * g * dt
+    target, c, refused = slave_correction(f, vn, dt, W, sens, fb, reach, s)
+    assert target != f and refused > 0.0
     S = (sens, 0.0, 0.0, 0.0, sens, 0.0, 0.0, 0.0, sens)
     got = slave_correction_nd(along(i, f), along(i, vn), dt, W, S, (math.nan,) * 9,
                               along(i, fb), reach_for(i, dt, M, 3.0), s)
