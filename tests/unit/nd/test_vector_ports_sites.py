@@ -114,3 +114,63 @@ def test_one_axis_sites_are_the_1dof_sites(preset, axis):
 
 def test_without_passivity_control_the_sites_are_the_1dof_sites():
     assert run("none", 0, 0, 3) == 0
+
+
+def trace_nd(preset, direction, delay, seed, n=600):
+    """The 3-DOF sites driven with `motion` along the unit vector `direction`: per sample and
+    site, (packet, state, F, F_pas)."""
+    sc3 = load_scenario("paper", ["dof=3"])
+    p3 = site_parameters_nd(sc3, resolve(sc3.tdpc, preset))
+    u = np.asarray(direction, dtype=float)
+
+    def vec(x):
+        return tuple(float(c) for c in x * u)
+
+    (q_m, v_m, F_h), (q_s, v_s, F_e) = motion(n, seed)
+    s3 = [initial_state_nd(vec(q_m[0])), initial_state_nd(vec(q_s[0]))]
+    sent = [[at_rest_nd(vec(q_m[0]))], [at_rest_nd(vec(q_s[0]))]]
+    out = []
+    for k in range(n):
+        for i, (q, v, F) in enumerate(((q_m, v_m, F_h), (q_s, v_s, F_e))):
+            sent[i].append(sense_nd(p3[i], s3[i], vec(q[k]), vec(v[k]), vec(F[k]), (0.0,) * 3))
+        for i in range(2):
+            other = max(len(sent[1 - i]) - 1 - delay, 0)
+            state, F3, P3 = command_nd(p3[i], s3[i], sent[i][-1], sent[1 - i][other])
+            out.append((sent[i][-1], state, F3, P3))
+            s3[i] = state
+    return out
+
+
+def close(a, b, rel=1e-9, floor=1e-12):
+    return abs(a - b) <= rel * max(abs(b), floor)
+
+
+@pytest.mark.parametrize("preset", ["standard", "extended", "delayed", "delayed-extended",
+                                    "two-layer"])
+def test_rotated_sites_rotate_their_vectors_and_keep_their_energies(preset):
+    # isotropic devices and gains, no encoder steps, no force limit (the paper at dof = 3):
+    # driven along a unit vector n instead of x, every vector is n times the x run's
+    # x component, every energy (channel 0) the x run's, to 1e-9 relative (rounding only)
+    delay = 0 if PRESETS[preset]["balance"] == "single" else 25
+    n = np.array([0.48, -0.6, 0.64])  # |n| = 1: 0.2304 + 0.36 + 0.4096
+    along_x = trace_nd(preset, (1.0, 0.0, 0.0), delay, 4)
+    turned = trace_nd(preset, n, delay, 4)
+    worst = 0.0
+    for k, ((pk_x, st_x, F_x, P_x), (pk_n, st_n, F_n, P_n)) in enumerate(zip(along_x, turned,
+                                                                            strict=True)):
+        pairs = [(pk_x, pk_n, VECTOR_PACKET), (st_x, st_n, VECTOR_STATE)]
+        for one, other, vectors in pairs:
+            for field in one._fields:
+                a, b = getattr(one, field), getattr(other, field)
+                if field == "first":
+                    assert a == b
+                elif field in vectors:
+                    size = max(abs(a[0]), 1e-12)
+                    assert all(close(b[j], a[0] * n[j], floor=size) for j in range(3)), (
+                        k, field, a, b)
+                else:
+                    assert close(b[0], a[0]) and b[1:] == (0.0, 0.0), (k, field, a, b)
+                    worst = max(worst, abs(b[0] - a[0]) / max(abs(a[0]), 1e-12))
+        for a, b in ((F_x, F_n), (P_x, P_n)):
+            assert all(close(b[j], a[0] * n[j], floor=max(abs(a[0]), 1e-12)) for j in range(3))
+    assert worst > 0.0  # the rotated run is not the same arithmetic (else nothing is shown)
