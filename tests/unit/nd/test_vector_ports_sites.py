@@ -65,11 +65,11 @@ def motion(n, seed):
     return out
 
 
-def run(preset, axis, delay, seed, n=600):
-    """Drive the 1-DOF and the 3-DOF sites with the same motion; assert every sample equal;
+def run(preset, axis, delay, seed, n=600, dof=3):
+    """Drive the 1-DOF and the n-DOF sites with the same motion; assert every sample equal;
     return how many samples the passivity controllers changed a force."""
     sc1 = load_scenario("paper")
-    sc3 = load_scenario("paper", ["dof=3"])
+    sc3 = load_scenario("paper", [f"dof={dof}"])
     p1 = site_parameters(sc1, resolve(sc1.tdpc, preset))
     p3 = site_parameters_nd(sc3, resolve(sc3.tdpc, preset))
     (q_m, v_m, F_h), (q_s, v_s, F_e) = motion(n, seed)
@@ -110,6 +110,14 @@ def test_one_axis_sites_are_the_1dof_sites(preset, axis):
     delay = 25 if per_port or PRESETS[preset]["balance"] == "two-layer" else 0
     acted = sum(run(preset, axis, delay, seed) for seed in (1, 2))
     assert acted > 50  # the passivity controllers did act on this motion
+
+
+@pytest.mark.parametrize("preset", ["extended", "delayed", "two-layer"])
+@pytest.mark.parametrize("axis", [0, 1])
+def test_one_axis_of_a_2dof_site_is_the_1dof_site(preset, axis):
+    # dof = 2: the z axis has no gains, no sensitivity and a 1 kg mass; it must not matter
+    delay = 0 if PRESETS[preset]["balance"] == "single" else 25
+    assert run(preset, axis, delay, 5, dof=2) > 50
 
 
 def test_without_passivity_control_the_sites_are_the_1dof_sites():
