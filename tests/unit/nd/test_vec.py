@@ -8,7 +8,6 @@ from hypothesis import strategies as st
 
 from telepass.sim.nd.vec import (
     add,
-    diagonal,
     dot,
     is_diagonal,
     matvec,
@@ -40,8 +39,9 @@ def test_hand_values():
     assert mul(a, b) == (4.0, -1.0, -3.0)
     # rows (1 2 0), (0 1 0), (-1 0 3) times a: (1 - 4, -2, -1 + 9)
     assert matvec((1.0, 2.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0, 3.0), a) == (-3.0, -2.0, 8.0)
-    assert matvec(diagonal((2.0, 3.0, 4.0)), a) == (2.0, -6.0, 12.0)
-    assert is_diagonal(diagonal((2.0, 3.0, 4.0)))
+    diagonal = (2.0, 0.0, 0.0, 0.0, 3.0, 0.0, 0.0, 0.0, 4.0)
+    assert matvec(diagonal, a) == (2.0, -6.0, 12.0)
+    assert is_diagonal(diagonal)
     assert not is_diagonal((1.0, 0.0, 0.0, 0.0, 1.0, 1e-300, 0.0, 0.0, 1.0))
 
 

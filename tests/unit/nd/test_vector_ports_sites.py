@@ -18,6 +18,7 @@ from telepass.config.presets import PRESETS, resolve
 from telepass.sim.nd.build import site_parameters_nd
 from telepass.sim.nd.records import PacketND
 from telepass.sim.nd.sites import SiteStateND, at_rest_nd, command_nd, initial_state_nd, sense_nd
+from telepass.sim.nd.vector_ports import diagonal_reach
 from telepass.sim.sites import (
     Packet,
     SiteState,
@@ -72,6 +73,7 @@ def run(preset, axis, delay, seed, n=600, dof=3):
     sc3 = load_scenario("paper", [f"dof={dof}"])
     p1 = site_parameters(sc1, resolve(sc1.tdpc, preset))
     p3 = site_parameters_nd(sc3, resolve(sc3.tdpc, preset))
+    assert all(p.reach == diagonal_reach(T, p.mass) for p in p3)  # the 1-DOF 0.5 T / M
     (q_m, v_m, F_h), (q_s, v_s, F_e) = motion(n, seed)
     s1 = [initial_state(q_m[0]), initial_state(q_s[0])]
     s3 = [initial_state_nd(along(axis, q_m[0])), initial_state_nd(along(axis, q_s[0]))]

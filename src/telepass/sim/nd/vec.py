@@ -65,12 +65,6 @@ def matvec(A, b):
 
 
 @njit(**JIT, inline="always")
-def diagonal(d):
-    """The 9-tuple of the diagonal matrix with diagonal d."""
-    return (d[0], 0.0, 0.0, 0.0, d[1], 0.0, 0.0, 0.0, d[2])
-
-
-@njit(**JIT, inline="always")
 def is_diagonal(A):
     """True when every off-diagonal entry of the 9-tuple A is exactly 0."""
     return (A[1] == 0.0 and A[2] == 0.0 and A[3] == 0.0 and A[5] == 0.0 and A[6] == 0.0

@@ -51,12 +51,6 @@ def diagonal_reach(T, M):
 
 
 @njit(**JIT, inline="always")
-def predicted_velocity_nd(v, v_prev):
-    """2 v - v_prev per axis (`predicted_velocity`)."""
-    return (2.0 * v[0] - v_prev[0], 2.0 * v[1] - v_prev[1], 2.0 * v[2] - v_prev[2])
-
-
-@njit(**JIT, inline="always")
 def _terms(v_next, F_before, reach):
     """(b, A) of the bound: b = v_next - R F_before, A = CUT_REACH R (9-tuple)."""
     A = (CUT_REACH * reach[0], CUT_REACH * reach[1], CUT_REACH * reach[2],
