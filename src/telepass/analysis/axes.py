@@ -18,10 +18,22 @@ import numpy as np
 
 from telepass.config.devices import SITES, device_axes
 from telepass.config.schema import Scenario
+from telepass.controllers import registry
+from telepass.controllers.gains_nd import (
+    SIGNAL_BLOCKS,
+    axis_controller,
+    block,
+    couples,
+    gain_matrix_nd,
+)
+from telepass.controllers.per_axis import PER_AXIS_KEYS, is_matrix, per_axis
 from telepass.errors import ScenarioError
+from telepass.sim.nd import N_AXES
 from telepass.sim.setpoints_nd import default_axis
 
 COUPLING_TOLERANCE = 1e-9  # |M n - (n^T M n) n| relative to the largest entry of M
+NO_MULTI_DOF = ("the FD criteria are 1-DOF along the normal in this version, a multi-DOF "
+                "criterion (Li, Tavakoli, Huang 2014) is not implemented")
 
 
 def wall_normal(scenario: Scenario) -> np.ndarray:
@@ -56,10 +68,56 @@ def _along(matrix: np.ndarray, n: np.ndarray, source: str, key: str) -> float:
         axis = int(np.argmax(np.abs(off)))
         raise ScenarioError(source, key, f"couples the wall's normal {_text(n)} with axis "
                             f"{'xyz'[axis]} ({key.split('.')[-1]} times the normal has "
-                            f"{off[axis]:.4g} across it): the FD criteria are 1-DOF along the "
-                            f"normal in this version, a multi-DOF criterion (Li, Tavakoli, "
-                            f"Huang 2014) is not implemented")
+                            f"{off[axis]:.4g} across it): {NO_MULTI_DOF}")
     return value
+
+
+def _controller_along(scenario: Scenario, n: np.ndarray, source: str, controller: dict) -> int:
+    """Set `controller` (a dump) to the 1-DOF controller along `n`; return the axis whose
+    gains it is. A controller that couples axes is refused naming what couples; per-axis
+    gains must be diagonal in the wall's normal frame (n an eigenvector of every block:
+    equal gains on the axes n has components on), else refused naming the key."""
+    c = scenario.controller
+    if registry.of(c).state_space(c) is not None:  # numbers only: the same on every axis
+        return int(np.argmax(np.abs(n)))
+    what = couples(scenario)
+    if what is not None:
+        raise ScenarioError(source, what.split()[0], f"{what.split(' ', 1)[1]}: {NO_MULTI_DOF}")
+    G = gain_matrix_nd(scenario)
+    n3 = np.zeros(N_AXES)
+    n3[:len(n)] = n
+    for site in range(2):
+        for signal in SIGNAL_BLOCKS:
+            b = block(G, site, signal)
+            along = b @ n3 - (n3 @ b @ n3) * n3
+            if np.abs(along).max() > COUPLING_TOLERANCE * max(np.abs(b).max(), 1.0):
+                key = _differing_key(c, n, scenario.dof)
+                raise ScenarioError(source, key, f"differs between the axes of the wall's "
+                                    f"normal {_text(n)} ({('F_m', 'F_s')[site]} on {signal}): "
+                                    f"the controller is not diagonal in the wall's normal "
+                                    f"frame; {NO_MULTI_DOF}")
+    axis = int(np.argmax(np.abs(n)))  # every axis n has components on has the same gains
+    if c.gains is not None and len(c.gains) > 2:
+        controller["gains"] = [[float(n3 @ block(G, site, signal) @ n3)
+                                for signal in SIGNAL_BLOCKS] for site in range(2)]
+    one = axis_controller(c, axis, scenario.dof)
+    for key in (*PER_AXIS_KEYS, "position_scale"):
+        controller[key] = getattr(one, key)
+    if is_matrix(c.position_scale):  # diagonal (else refused above): its entry on the axis
+        controller["position_scale"] = float(c.position_scale[axis][axis])
+    return axis
+
+
+def _differing_key(c, n: np.ndarray, dof: int) -> str:
+    """The per-axis controller key whose values differ on the axes `n` has components on."""
+    on = [i for i in range(dof) if abs(n[i]) > COUPLING_TOLERANCE]
+    for key in (*PER_AXIS_KEYS, "position_scale"):
+        value = getattr(c, key)
+        values = [value[i][i] for i in on] if is_matrix(value) else \
+            [per_axis(value, dof)[i] for i in on]
+        if max(values) != min(values):
+            return f"controller.{key}"
+    return "controller.gains" if c.gains is not None else "controller.blocks"
 
 
 def _text(v) -> str:
@@ -97,8 +155,10 @@ def along_normal(scenario: Scenario) -> tuple[Scenario, dict[str, Any] | None]:
         {key: wall[key] for key in ("stiffness", "segments", "damping") if wall[key] is not None}
         | {"type": "plane", "normal": [1.0], "offset": 0.0}
         for wall in data["environment"].get("walls") or []]
+    axis = _controller_along(scenario, n, source, data["controller"])
     data["dof"] = 1
     reduced = Scenario.model_validate(data)
     answer = {"dof": scenario.dof, "normal": n.tolist(), "along_normal": values,
+              "controller_axis": "xyz"[axis],
               "tangential": tangent_basis(n).tolist(), "tangential_environment": "free space"}
     return reduced, answer

@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from telepass.config.schema import Scenario, Tdpc, round_trip, setpoint_speed
+from telepass.controllers import per_axis
 from telepass.errors import ScenarioError
 
 NEVER, ALWAYS, WHEN_NEGATIVE = 0, 1, 2
@@ -182,8 +183,7 @@ def default_max_damping(M: float, sample_rate: float) -> float:
 
 def energy_scale(options: TdpcOptions, scenario: Scenario) -> float:
     """eq. (15): the weight lam/mu of the slave side with energy scaling, else 1."""
-    c = scenario.controller
-    return c.force_scale / c.position_scale if options.energy_scaling else 1.0
+    return per_axis.energy_scale(scenario) if options.energy_scaling else 1.0  # dof > 1 too
 
 
 def max_damping(options: TdpcOptions, scenario: Scenario) -> tuple[float, float]:

@@ -32,6 +32,7 @@ from telepass.config.setpoint_types import (
     TableSetpoint,
 )
 from telepass.config.strict import Strict as _Strict
+from telepass.controllers import per_axis as controller_axes
 from telepass.controllers import registry
 
 # the four-channel blocks and the gain sizes, also importable from here (their first home)
@@ -131,6 +132,14 @@ ControllerType = Annotated[str, BeforeValidator(_known_type)]
 Matrix = list[list[float]]
 
 
+def _scale_form(item):
+    """`item`, a list of them (per axis) or a matrix; a refusal names the form given."""
+    return Annotated[Annotated[item, Tag("number")] | Annotated[list[item], Tag("list")]
+                     | Annotated[Matrix, Tag("matrix")],
+                     Discriminator(lambda v: "number" if not isinstance(v, list) else
+                                   "matrix" if v and isinstance(v[0], list) else "list")]
+
+
 class Controller(_Strict):
     """A bilateral controller: `type` selects its module (`telepass.controllers.registry`),
     which builds its gains and checks the keys of its own; the others are refused.
@@ -140,10 +149,12 @@ class Controller(_Strict):
     """
 
     type: ControllerType = registry.DEFAULT
-    kp: NonNegative  # N/m
-    kv: NonNegative  # Ns/m
-    position_scale: Annotated[float, Field(gt=0), AfterValidator(_invertible)]  # mu; lam/mu
-    force_scale: Positive  # lam
+    # dof > 1: a number, or one per axis; position_scale also a dof x dof matrix (a frame
+    # map, `telepass.controllers.gains_nd`); checked against `dof` by `Scenario`
+    kp: _per_axis(NonNegative)  # N/m
+    kv: _per_axis(NonNegative)  # Ns/m
+    position_scale: _scale_form(Annotated[float, Field(gt=0), AfterValidator(_invertible)])  # mu
+    force_scale: _per_axis(Positive)  # lam
     # the keys of one type each (`telepass.controllers.registry.owner`)
     gains: Matrix | None = None  # `controllers.gain_matrix`: rows (F_m, F_s), columns GAIN_ROW
     blocks: FourChannelBlocks | None = None  # `controllers.four_channel`: blocks one by one
@@ -425,6 +436,7 @@ class Scenario(_Strict):
         for site in devices.SITES:
             devices.check_axes(getattr(self, site), self.dof, site)
         setpoint_types.check_axes(self.human.setpoint, self.dof)
+        controller_axes.check_axes(self.controller, self.dof)
         return self
 
     @model_validator(mode="after")

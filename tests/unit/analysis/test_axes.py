@@ -23,7 +23,8 @@ def test_three_isotropic_axes_answer_as_the_paper():
         "dof": 3, "normal": [1.0, 0.0, 0.0],
         "along_normal": {"master.mass": 0.64, "master.damping": 3.4, "slave.mass": 0.61,
                          "slave.damping": 11.0},
-        "tangential": [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], "tangential_environment": "free space"}
+        "controller_axis": "x", "tangential": [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        "tangential_environment": "free space"}
     assert three == one
 
 
