@@ -54,7 +54,7 @@ def test_points_are_the_cartesian_product_in_c_order():
     ("0:1:100001", "100001 runs, more than the limit of 100000"),
     ("1:2:1", "count 1 needs start == stop"),
     ("0:10:3log", "a log range needs start and stop > 0"),
-    ("1,[2", "cannot parse value"),
+    ("1,[2", "a '[' without its ']' in '1,[2'"),
 ])
 def test_bad_specs(spec, message):
     with pytest.raises(telepass.ScenarioError) as err:
@@ -110,3 +110,57 @@ def test_an_index_written_with_a_leading_zero_is_the_same_field():
     check_axes(base, {"environment.segments.01.stiffness": [1.0, 2.0]}, ["none"])  # alone: fine
     sc = telepass.load_scenario(base, {"environment.segments.01.stiffness": 1.0})
     assert sc.environment.segments[1].stiffness == 1.0
+
+
+# Vector keys (issue 24): a value may be a TOML array, whose commas do not split.
+
+def test_vector_values_keep_their_commas():
+    assert parse_spec("environment.wall_normal", "[0.6, 0.8, 0],[1, 0, 0]") == [
+        [0.6, 0.8, 0], [1, 0, 0]]
+    assert parse_spec("controller.position_scale", "[[0, -1], [1, 0]]") == [[[0, -1], [1, 0]]]
+    assert parse_spec("controller.kp", "1000, [1000, 2000]") == [1000, [1000, 2000]]
+    assert parse_grid(["human.setpoint.direction=[0,1,0],[1,0,0]"]) == {
+        "human.setpoint.direction": [[0, 1, 0], [1, 0, 0]]}
+
+
+@pytest.mark.parametrize(("spec", "message"), [
+    ("[1, 0", "--grid: k: a '[' without its ']' in '[1, 0'"),
+    ("1, 0]", "--grid: k: a ']' without its '[' in '1, 0]'"),
+    ("[1],,[0]", "--grid: k: an empty value in '[1],,[0]'"),
+    ("[1, 0] [0, 1]", "--grid: k: cannot parse value '[1, 0] [0, 1]'"),
+])
+def test_malformed_vectors_are_one_line(spec, message):
+    with pytest.raises(telepass.ScenarioError) as err:
+        parse_spec("k", spec)
+    assert str(err.value).startswith(message) and "\n" not in str(err.value)
+
+
+def _with_a_plane():
+    return telepass.load_scenario("paper", {"environment.walls": [
+        {"type": "plane", "normal": [1.0], "offset": 0.0, "stiffness": 1000.0}]})
+
+
+def test_a_vector_field_is_gridded_whole():
+    # 1-DOF: the plane's normal may point either way; each value makes a valid scenario
+    check_axes(_with_a_plane(), {"environment.walls.0.normal": [[1.0], [-1.0]]}, ["none"])
+    with pytest.raises(telepass.ScenarioError, match=r"^--grid: environment\.walls\.0\.normal: "
+                       r"repeated value \[1\]$"):  # 1 and 1.0 are one normal
+        check_axes(_with_a_plane(), {"environment.walls.0.normal": [[1.0], [1]]}, ["none"])
+    with pytest.raises(telepass.ScenarioError, match=r"^--grid: environment\.walls\.0\.normal: "
+                       r"is a vector: give each value whole as a TOML array \(such as \[1\.0\]\), "
+                       r"or grid one component \(such as environment\.walls\.0\.normal\.0\)$"):
+        check_axes(_with_a_plane(), {"environment.walls.0.normal": [1.0, 2.0]}, ["none"])
+
+
+def test_vector_values_are_checked_against_dof_and_the_time_domain():
+    base = telepass.load_scenario("paper")
+    with pytest.raises(telepass.ScenarioError, match=r"^--grid: controller\.kp: 2 numbers for "
+                       r"dof = 1"):
+        check_axes(base, {"controller.kp": [[1000.0, 2000.0]]}, ["none"])
+    three = telepass.load_scenario("paper", {"dof": 3})
+    grid = {"environment.wall_normal": [[1.0, 0.0, 0.0], [0.6, 0.8, 0.0]],
+            "controller.kp": [4000.0, [4000.0, 3000.0, 3000.0]]}
+    check_axes(three, grid, ["none"], time_domain=False)  # valid scenarios each
+    with pytest.raises(telepass.ScenarioError, match=r"^--grid: dof: 3 axes: the time-domain "
+                       r"kernel is 1-DOF"):  # until the batch path runs n-DOF
+        check_axes(three, grid, ["none"])

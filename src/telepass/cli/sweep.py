@@ -25,7 +25,8 @@ def sweep(
     scenario: Annotated[str, typer.Argument(help="Built-in scenario name or TOML file.")] = "paper",
     grid: Annotated[list[str] | None, typer.Option(
         "--grid", help="KEY=SPEC with SPEC start:stop:count, start:stop:countlog or a,b,c "
-                       "(repeatable: Cartesian product).")] = None,
+                       "(repeatable: Cartesian product); a value may be a TOML array, whose "
+                       "commas do not split: environment.wall_normal=[0.6,0.8,0],[1,0,0].")] = None,
     tdpc: Annotated[list[str] | None, typer.Option(
         "--tdpc", help="TDPC preset axis (repeatable). Default: the scenario's preset.")] = None,
     out: Annotated[Path | None, typer.Option(

@@ -1,9 +1,12 @@
 """Sweep grids: `KEY=SPEC` parsing, axes checked against the scenario, points in C order.
 
 SPEC is `start:stop:count` (linear, both ends included), `start:stop:countlog` (log-spaced,
-both ends > 0) or a comma list of values (TOML values, bare words as strings). An axis is one
-field, a value (not a table or list), given once under one name, with distinct values; a grid
-holds at most MAX_POINTS runs, counted before any is made.
+both ends > 0) or a comma list of values (TOML values, bare words as strings); a value may be
+a TOML array, whose commas do not split (`[0.6, 0.8, 0],[1, 0, 0]`: two vectors). An axis is
+one field, a value (not a table, nor a list unless every value is an array of numbers: a
+vector or matrix field given whole, `environment.wall_normal`, or a per-axis key such as
+`controller.kp`), given once under one name, with distinct values; a grid holds at most
+MAX_POINTS runs, counted before any is made.
 """
 
 from __future__ import annotations
@@ -30,9 +33,32 @@ def parse_spec(key: str | None, spec: str, source: str = SOURCE) -> list[Any]:
     spec = spec.strip()
     if not spec:
         raise ScenarioError(source, key, "empty value list")
-    if ":" in spec:
+    if ":" in spec and "[" not in spec:
         return _range(key, spec, source)
-    return [parse_value(item.strip(), key or source, source) for item in spec.split(",")]
+    return [parse_value(item.strip(), key or source, source)
+            for item in _top_level_items(key, spec, source)]
+
+
+def _top_level_items(key: str | None, spec: str, source: str) -> list[str]:
+    """`spec` split at its commas outside brackets: `[0.6, 0.8, 0],[1, 0, 0]` is two values
+    (vectors, TOML arrays), `1,2` two numbers as before; unbalanced brackets are refused."""
+    items, depth, start = [], 0, 0
+    for i, char in enumerate(spec):
+        depth += {"[": 1, "]": -1}.get(char, 0)
+        if depth < 0:
+            raise ScenarioError(source, key, f"a ']' without its '[' in {spec!r} (a vector "
+                                f"value is a TOML array such as [0.6, 0.8, 0])")
+        if char == "," and depth == 0:
+            items.append(spec[start:i])
+            start = i + 1
+    if depth:
+        raise ScenarioError(source, key, f"a '[' without its ']' in {spec!r} (a vector value "
+                            f"is a TOML array such as [0.6, 0.8, 0])")
+    items.append(spec[start:])
+    if any(not item.strip() for item in items):
+        raise ScenarioError(source, key, f"an empty value in {spec!r} (values are separated "
+                            f"by single commas)")
+    return items
 
 
 def _range(key: str | None, spec: str, source: str) -> list[float] | list[int]:
@@ -105,7 +131,13 @@ def check_axes(base: Scenario, grid: dict[str, list[Any]], presets: list[str],
         if same != key:
             raise ScenarioError(source, key, f"the same field as {same}, given twice")
         field = value_at(document, key, source)
-        if isinstance(field, dict | list):
+        if isinstance(field, list) and all(_is_vector(value) for value in values):
+            pass  # a vector (or matrix) field given whole: each value is a TOML array
+        elif _is_vector(field):
+            raise ScenarioError(source, key, f"is a vector: give each value whole as a TOML "
+                                f"array (such as {_text(field)}), or grid one component "
+                                f"(such as {key}.0)")
+        elif isinstance(field, dict | list):
             kind = "table" if isinstance(field, dict) else "list"
             raise ScenarioError(source, key, f"is a {kind}, not a value: grid one of its "
                                 f"fields (such as {_leaf_example(key, field)})")
@@ -117,7 +149,7 @@ def check_axes(base: Scenario, grid: dict[str, list[Any]], presets: list[str],
                     require_time_domain(point)
                 except ScenarioError as exc:
                     raise ScenarioError(source, exc.key, exc.problem) from None
-            made = value_at(point.model_dump(), key, source)
+            made = _hashable(value_at(point.model_dump(), key, source))
             if made in seen:  # as validated: 1 and 1.0, or 0.0 and -0.0, are one value
                 raise ScenarioError(source, key, f"repeated value {value!r}")
             seen.add(made)
@@ -127,6 +159,30 @@ def check_axes(base: Scenario, grid: dict[str, list[Any]], presets: list[str],
                                 f"{', '.join(PRESET_NAMES)})")
     if len(set(presets)) != len(presets):
         raise ScenarioError("--tdpc", None, "repeated preset")
+
+
+def axis_coordinate(values: list[Any]) -> np.ndarray:
+    """An axis's values as a one-dimensional coordinate: a vector value as its text
+    (`[0.6, 0.8, 0.0]`), since NetCDF and CSV coordinates hold one number or string each."""
+    if any(isinstance(v, list) for v in values):
+        return np.asarray([_text(v) if isinstance(v, list) else repr(v) for v in values])
+    return np.asarray(values)
+
+
+def _is_vector(value: Any) -> bool:
+    """A list of numbers, or of lists of numbers (a matrix)."""
+    return isinstance(value, list) and bool(value) and all(
+        isinstance(v, int | float) and not isinstance(v, bool) or _is_vector(v) for v in value)
+
+
+def _text(vector: list) -> str:
+    """A vector as a grid value is written, `[1.0, 0.0]`."""
+    return "[" + ", ".join(_text(v) if isinstance(v, list) else repr(v) for v in vector) + "]"
+
+
+def _hashable(value: Any) -> Any:
+    """`value` with its lists as tuples (a set of the values seen)."""
+    return tuple(_hashable(v) for v in value) if isinstance(value, list) else value
 
 
 def _leaf_example(key: str, node: Any) -> str:

@@ -33,7 +33,14 @@ from telepass.sim.simulate import plant_substeps
 from telepass.studies.robustness import seed_list
 from telepass.studies.sweep import memory as sweep_memory
 from telepass.studies.sweep.executors import DaskExecutor, LocalExecutor
-from telepass.studies.sweep.grid import Point, check_axes, check_points, grid_points, parse_spec
+from telepass.studies.sweep.grid import (
+    Point,
+    axis_coordinate,
+    check_axes,
+    check_points,
+    grid_points,
+    parse_spec,
+)
 from telepass.studies.sweep.netcdf import open_series, write_netcdf
 from telepass.studies.sweep.seeds import DIM, SPREAD_CSV, spread_dataset, write_spread_csv
 from telepass.studies.sweep.store import SweepStore
@@ -236,7 +243,7 @@ def to_dataset(base: Scenario, axes: dict[str, list[Any]], labels: list[str],
 
     dims = [*axes, "tdpc"]
     shape = [len(v) for v in axes.values()] + [len(labels)]
-    coords: dict[str, Any] = {k: np.asarray(v) for k, v in axes.items()}
+    coords: dict[str, Any] = {k: axis_coordinate(v) for k, v in axes.items()}
     coords["tdpc"] = np.asarray(labels)
     data = {}
     for j, (name, kind) in enumerate(metric_columns(base).items()):
