@@ -3,11 +3,15 @@
 With dof > 1 the frequency-domain criteria are the 1-DOF ones along the wall's normal n, with
 each device's mass n^T M n and damping n^T B n there (B = diag(damping)). That is exact when n
 is an eigenvector of every device's M and B: the normal motion then decouples from the other
-axes, which are the chain in free space (the controller's gains are scalars, the same on every
-axis, and so is the operator). Isotropic devices decouple along any normal; per-axis diagonal
-devices along an axis (or within axes of equal values). A device that couples the normal with
-another axis is refused, naming it, until a multi-DOF criterion is implemented (Li, Tavakoli
-and Huang, IEEE TCST 2014, give one for m-DOF absolute stability).
+axes, which are the chain in free space (the operator is the same on every axis). Isotropic
+devices decouple along any normal; per-axis diagonal devices along an axis (or within axes of
+equal values). The controller (`telepass.controllers.gains_nd`) must be diagonal in the axes
+and n an eigenvector of each of its blocks: per-axis gains may differ, but not between the
+axes n has components on; the 1-DOF controller is then the gains of the axis n is most along
+(`controller_axis` of the answer; a user gain matrix: its blocks' n^T G n). A device or a
+controller that couples the normal with another axis is refused, naming the key, until a
+multi-DOF criterion is implemented (Li, Tavakoli and Huang, IEEE TCST 2014, give one for
+m-DOF absolute stability).
 """
 
 from __future__ import annotations
