@@ -95,3 +95,18 @@ def energy_scale(scenario) -> float:
                             f"one weight (a scaled rotation s R, or force_scale in "
                             f"proportion to the per-axis scales)")
     return w[0]
+
+
+def scales_along(controller, dof: int, n) -> tuple[float, float]:
+    """(mu_n, lam_n): the position and force scales seen along the slave's unit direction
+    `n` (the wall's normal), the numbers a 1-DOF metric of that direction takes. With the
+    frame map of `telepass.controllers.gains_nd` (q_s = P q_m, F_h = -R^T diag(lam) F_e in
+    the ideal), mu_n = |P^T n| and lam_n = |diag(lam) n|: for P = s R, s; for per-axis
+    values and n along axis i, mu_i and lam_i. Numbers give themselves, bit for bit."""
+    mu, lam = controller.position_scale, controller.force_scale
+    n = np.asarray(n, dtype=float)
+    mu_n = float(mu) if not isinstance(mu, list) else float(
+        np.linalg.norm(position_scale_matrix(controller, dof).T @ n))
+    lam_n = float(lam) if not isinstance(lam, list) else float(
+        np.linalg.norm(np.asarray(lam, dtype=float) * n))
+    return mu_n, lam_n

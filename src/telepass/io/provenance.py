@@ -136,18 +136,26 @@ def caption(scenario: Scenario, preset: str | None = None) -> str:
     and lam, the TDPC preset (a run's label; None: several, or none applies) and the
     channel."""
     c = scenario.controller
-    parts = [f"scenario '{scenario.name}'", f"{c.type} {_gains(c)}",
-             f"mu {c.position_scale:g}, lam {c.force_scale:g} (mu*lam "
-             f"{c.position_scale * c.force_scale:.4g})"]
+    scales = f"mu {_g(c.position_scale)}, lam {_g(c.force_scale)}"
+    if not isinstance(c.position_scale, list) and not isinstance(c.force_scale, list):
+        scales += f" (mu*lam {c.position_scale * c.force_scale:.4g})"
+    parts = [f"scenario '{scenario.name}'", f"{c.type} {_gains(c)}", scales]
     if preset is not None:
         parts.append(f"TDPC {preset}")
     parts.append(_channel(scenario.channel))
     return "; ".join(parts)
 
 
+def _g(value) -> str:
+    """A number as `:g`, a per-axis list or a matrix (dof > 1) as `[a, b]` of them."""
+    if isinstance(value, list):
+        return "[" + ", ".join(_g(v) for v in value) + "]"
+    return f"{value:g}"
+
+
 def _gains(controller) -> str:
     """The gains a controller type is built from, as its `[controller]` keys give them."""
-    gains = f"Kp {controller.kp:g} N/m, Kv {controller.kv:g} Ns/m"
+    gains = f"Kp {_g(controller.kp)} N/m, Kv {_g(controller.kv)} Ns/m"
     if controller.gains is not None:
         return "(its own gain matrix)"
     if controller.A is not None:

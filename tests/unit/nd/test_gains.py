@@ -154,3 +154,19 @@ def test_bad_forms_are_one_line_with_exit_2(overrides, message, tmp_path):
 def test_a_list_of_one_at_dof_1_is_its_number():
     sc = load_scenario("paper", ["controller.kp=[4000]"])
     assert sc.controller.kp == 4000.0 and sc == load_scenario("paper")
+
+
+def test_scales_along_the_normal_by_hand():
+    from telepass.controllers.per_axis import scales_along
+
+    P = (2.0 * np.array(ROT90)).tolist()
+    c = load_scenario("paper", ["dof=3", f"controller.position_scale={P}"]).controller
+    # P = 2 R: |P^T n| = 2 for any unit n; lam a number: itself
+    assert scales_along(c, 3, [0.6, 0.8, 0.0]) == pytest.approx((2.0, 0.5), rel=1e-15)
+    c = load_scenario("paper", ["dof=2", "controller.position_scale=[0.75, 3]",
+                                "controller.force_scale=[0.5, 2]"]).controller
+    assert scales_along(c, 2, [0.0, 1.0]) == (3.0, 2.0)
+    # n = (0.6, 0.8): |(0.45, 2.4)| = sqrt(0.2025 + 5.76), |(0.3, 1.6)| = sqrt(0.09 + 2.56)
+    assert scales_along(c, 2, [0.6, 0.8]) == pytest.approx((5.9625 ** 0.5, 2.65 ** 0.5),
+                                                           rel=1e-15)
+    assert scales_along(load_scenario("paper").controller, 1, [1.0]) == (0.75, 0.5)
