@@ -163,7 +163,8 @@ def _axes_line(axes: dict | None) -> list[str]:
             f"along the other {'axis' if axes['dof'] == 2 else '2 axes'}",
             f"    along the normal: master {v['master.mass']:.4g} kg, "
             f"{v['master.damping']:.4g} Ns/m; slave {v['slave.mass']:.4g} kg, "
-            f"{v['slave.damping']:.4g} Ns/m"]
+            f"{v['slave.damping']:.4g} Ns/m",
+            f"    the controller's gains of axis {axes['controller_axis']}"]
 
 
 def _print_design(name: str, r: dict, out: Path | None) -> None:

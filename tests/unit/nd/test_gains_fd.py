@@ -24,6 +24,13 @@ def test_per_axis_gains_answer_with_the_normal_axis_gains():
     assert three == _answer({})
 
 
+def test_the_design_text_names_the_controller_axis(tmp_path):
+    res = CliRunner().invoke(app, ["design", "paper", "--set", "dof=2", "--set",
+                                   "environment.wall_normal=[0, 1]", "--set",
+                                   "controller.kp=[100, 4000]", "--out", str(tmp_path)])
+    assert res.exit_code == 0 and "    the controller's gains of axis y\n" in res.output
+
+
 def test_along_the_y_normal_the_y_gains_are_the_1dof_controller():
     sc = telepass.load_scenario("paper", {"dof": 2, "environment.wall_normal": [0.0, 1.0],
                                           "controller.kp": [100.0, 3000.0]})
