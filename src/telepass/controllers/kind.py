@@ -69,6 +69,8 @@ class ControllerType:
 
 
 def scale_master_row(rows: list[list[float]], ratio: float) -> list[list[float]]:
-    """`rows` as floats, its first row (the master's command) times `ratio`."""
-    first, *rest = rows
-    return [[float(g) * ratio for g in first], *([float(g) for g in row] for row in rest)]
+    """`rows` as floats, its first half (the master's command: one row, or one per axis of
+    an n-DOF gain matrix) times `ratio`."""
+    half = len(rows) // 2
+    return [[float(g) * ratio for g in row] if i < half else [float(g) for g in row]
+            for i, row in enumerate(rows)]

@@ -170,3 +170,13 @@ def test_scales_along_the_normal_by_hand():
     assert scales_along(c, 2, [0.6, 0.8]) == pytest.approx((5.9625 ** 0.5, 2.65 ** 0.5),
                                                            rel=1e-15)
     assert scales_along(load_scenario("paper").controller, 1, [1.0]) == (0.75, 0.5)
+
+
+def test_lam_scales_every_master_row_of_an_n_dof_gain_matrix():
+    from telepass.controllers.gains import scaled_controller
+
+    rows = [[float(r * 12 + j) for j in range(12)] for r in range(4)]
+    sc = load_scenario("paper", ["dof=2", "controller.type='gain-matrix'",
+                                 f"controller.gains={rows}"])
+    scaled = scaled_controller(sc.controller, 0.25).gains  # lam 0.5 -> 0.25: ratio 0.5
+    assert scaled[:2] == [[0.5 * g for g in row] for row in rows[:2]] and scaled[2:] == rows[2:]
