@@ -146,6 +146,8 @@ class Controller(_Strict):
 
     `kp`, `kv`, `position_scale`, `force_scale` are the built-in controllers' parameters; the
     scales are also the chain's ideal (eq. 13) and the energy scaling (eq. 15) of every type.
+    With dof > 1 each may be per axis, the position scale a matrix
+    (`telepass.controllers.per_axis` checks the forms, `telepass.controllers.gains_nd` uses them).
     """
 
     type: ControllerType = registry.DEFAULT

@@ -6,8 +6,9 @@ scenario's `dof` have zero rows and columns.
 
 Per-axis values. `controller.kp`, `kv`, `force_scale` are a number (every axis) or a list of
 `dof`; `position_scale` a number, a list (a diagonal scale) or a dof x dof matrix P. With a
-number or a list, axis i is the 1-DOF type built from axis i's values (`axis_controller`): bit
-for bit the 1-DOF matrix on that axis. A matrix P is a frame map between master and slave:
+number, a list or a diagonal P of positive entries, axis i is the 1-DOF type built from axis
+i's values (`axis_controller`): bit for bit the 1-DOF matrix on that axis. Any other matrix P
+is a frame map between master and slave:
 with its polar form P = R S (R orthogonal, S symmetric positive definite; P = s R for a scaled
 rotation, S = s I), eq. (2) becomes
 
@@ -23,7 +24,8 @@ F_h . v_m + w F_e . v_s vanishes on it for w = lam / s when S = s I: eq. (15)'s 
 scaled rotation is lam / s (`energy_scale`). A rotation moves no energy between the frames'
 books, which is why the force is mapped back by R^T and not by P^T or P^-1.
 
-A gain-matrix type's gains are 2 x 6 (applied on every axis) or (2 dof) x (6 dof) in this order.
+A gain-matrix type's gains are 2 x 6 (applied on every axis) or (2 dof) x (6 dof) in this
+order, used as given: its position scale enters eq. (13) and (15) only, as in 1-DOF.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from telepass.controllers.gain_matrix import NAME as GAIN_MATRIX
 from telepass.controllers.gains import gain_matrix
 from telepass.controllers.per_axis import (  # noqa: F401 (energy_scale: with the gains)
     PER_AXIS_KEYS,
+    diagonal_scale,
     energy_scale,
     is_matrix,
     per_axis,
@@ -54,11 +57,11 @@ def _source(scenario) -> str:
 
 
 def axis_controller(controller, axis: int, dof: int):
-    """The 1-DOF `[controller]` of `axis`: its kp, kv, lam, and its mu (1 under a matrix
-    position scale, which `gain_matrix_nd` applies as a frame map)."""
+    """The 1-DOF `[controller]` of `axis`: its kp, kv, lam, and its mu (a diagonal matrix's
+    entry; 1 under any other matrix, which `gain_matrix_nd` applies as a frame map)."""
     update = {key: per_axis(getattr(controller, key), dof)[axis] for key in PER_AXIS_KEYS}
-    mu = controller.position_scale
-    update["position_scale"] = 1.0 if is_matrix(mu) else per_axis(mu, dof)[axis]
+    mu = diagonal_scale(controller, dof)
+    update["position_scale"] = 1.0 if mu is None else mu[axis]
     return controller.model_copy(update=update)
 
 
@@ -96,7 +99,7 @@ def gain_matrix_nd(scenario) -> np.ndarray:
     if c.gains is not None and len(c.gains) == 2 * dof and dof > 1:
         return _user_gains(np.array(c.gains, dtype=float), dof)
     G = _placed([gain_matrix(axis_controller(c, i, dof)) for i in range(dof)])
-    if is_matrix(c.position_scale) and c.gains is None:
+    if diagonal_scale(c, dof) is None and c.gains is None:
         G = _framed(G, position_scale_matrix(c, dof), dof)
     return G
 

@@ -31,6 +31,19 @@ def position_scale_matrix(controller, dof: int) -> np.ndarray:
     return np.diag(per_axis(mu, dof))
 
 
+def diagonal_scale(controller, dof: int) -> list[float] | None:
+    """The per-axis mu_i of a position scale that is a number, a list or a diagonal matrix of
+    positive entries; None for any other matrix (a frame map)."""
+    mu = controller.position_scale
+    if not is_matrix(mu):
+        return per_axis(mu, dof)
+    diagonal = [float(mu[i][i]) for i in range(dof)]
+    if all(mu[i][j] == 0 for i in range(dof) for j in range(dof) if i != j) and \
+            min(diagonal) > 0:
+        return diagonal
+    return None
+
+
 def check_axes(controller, dof: int) -> None:
     """Lists hold `dof` numbers (with dof = 1 a list of one becomes its number, as the
     devices' keys do); a position-scale matrix is dof x dof and invertible, and only for

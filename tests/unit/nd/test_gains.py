@@ -180,3 +180,13 @@ def test_lam_scales_every_master_row_of_an_n_dof_gain_matrix():
                                  f"controller.gains={rows}"])
     scaled = scaled_controller(sc.controller, 0.25).gains  # lam 0.5 -> 0.25: ratio 0.5
     assert scaled[:2] == [[0.5 * g for g in row] for row in rows[:2]] and scaled[2:] == rows[2:]
+
+
+def test_a_diagonal_scale_matrix_is_the_per_axis_list_bit_for_bit():
+    # four-channel's cm = lam mu Cs: the framed form (mu = 1, then times P) would round
+    # (lam kp) mu, not (lam mu) kp; a diagonal matrix takes the per-axis path instead
+    common = ["dof=2", "controller.type='four-channel'"]
+    listed = load_scenario("paper", [*common, "controller.position_scale=[0.3, 0.7]"])
+    matrix = load_scenario("paper", [*common, "controller.position_scale=[[0.3, 0], [0, 0.7]]"])
+    assert (gain_matrix_nd(listed) == gain_matrix_nd(matrix)).all()
+    assert couples(matrix) is None
