@@ -34,7 +34,7 @@ import numpy as np
 
 from telepass.controllers import registry
 from telepass.controllers.gain_matrix import NAME as GAIN_MATRIX
-from telepass.controllers.gains import gain_matrix
+from telepass.controllers.gains import gain_matrix, static_gain
 from telepass.controllers.per_axis import (  # noqa: F401 (energy_scale: with the gains)
     PER_AXIS_KEYS,
     diagonal_scale,
@@ -159,3 +159,21 @@ def couples(scenario) -> str | None:
                 return (f"{key} couples {_pair(ij)} ({name} {AXES[ij[0]]} "
                         f"on {signal} {AXES[ij[1]]})")
     return None
+
+
+def gain_matrix_along(scenario, n=None) -> np.ndarray:
+    """The 2 x 6 gain matrix along the slave's unit direction `n` (default: the wall's
+    normal), n^T B n of every block B: what a 1-DOF formula of that direction reads (the
+    slave's stiffness -G[1, 1], ...). 1-DOF: `static_gain` of the controller, as it is; a
+    state-space type (numbers on every axis): its 1-DOF static gain. No refusal: where the
+    controller couples n with another axis this is the part along n only."""
+    c = scenario.controller
+    if scenario.dof == 1 or registry.of(c).state_space(c) is not None:
+        return static_gain(c)
+    if n is None:
+        n = scenario.environment.wall_normal
+    n3 = np.zeros(N_AXES)
+    n3[:scenario.dof] = np.asarray(n, dtype=float) / np.linalg.norm(n)
+    G = gain_matrix_nd(scenario)
+    return np.array([[n3 @ block(G, site, signal) @ n3 for signal in SIGNAL_BLOCKS]
+                     for site in range(2)])

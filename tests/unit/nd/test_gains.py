@@ -190,3 +190,17 @@ def test_a_diagonal_scale_matrix_is_the_per_axis_list_bit_for_bit():
     matrix = load_scenario("paper", [*common, "controller.position_scale=[[0.3, 0], [0, 0.7]]"])
     assert (gain_matrix_nd(listed) == gain_matrix_nd(matrix)).all()
     assert couples(matrix) is None
+
+
+def test_the_gain_matrix_along_the_normal_by_hand():
+    from telepass.controllers.gains_nd import gain_matrix_along
+
+    one = load_scenario("paper")
+    assert (gain_matrix_along(one) == gain_matrix(one.controller)).all()
+    sc = load_scenario("paper", ["dof=2", "controller.kp=[1000, 3000]",
+                                 "environment.wall_normal=[0.6, 0.8]"])
+    G = gain_matrix_along(sc)
+    # slave on q_s: -(0.36 * 1000 + 0.64 * 3000) = -2280; on q_m: 0.75 times that; F_e: 0.5
+    assert G[1, 1] == pytest.approx(-2280.0, rel=1e-15)
+    assert G[1, 0] == pytest.approx(0.75 * 2280.0, rel=1e-15) and G[0, 5] == pytest.approx(0.5)
+    assert G[1, 3] == pytest.approx(-80.0, rel=1e-15)
