@@ -204,3 +204,22 @@ def test_the_gain_matrix_along_the_normal_by_hand():
     assert G[1, 1] == pytest.approx(-2280.0, rel=1e-15)
     assert G[1, 0] == pytest.approx(0.75 * 2280.0, rel=1e-15) and G[0, 5] == pytest.approx(0.5)
     assert G[1, 3] == pytest.approx(-80.0, rel=1e-15)
+
+
+@pytest.mark.parametrize("kind", ["position-force", "position-position",
+                                  "position-position-reflected", "four-channel"])
+def test_rotating_the_scenario_rotates_every_block(kind):
+    # equivalence 3 of nd-spec.md: a per-axis scale D rotated, R D R^T (symmetric, not
+    # diagonal, its polar rotation I): the chain in rotated coordinates, each block R B R^T
+    c, s = 0.6, 0.8
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    D = np.diag([0.75, 0.5, 1.0])
+    base = load_scenario("paper", ["dof=3", f"controller.type={kind!r}",
+                                   "controller.position_scale=[0.75, 0.5, 1.0]"])
+    rotated = load_scenario("paper", ["dof=3", f"controller.type={kind!r}",
+                                      f"controller.position_scale={(R @ D @ R.T).tolist()}"])
+    G, Gr = gain_matrix_nd(base), gain_matrix_nd(rotated)
+    for site in range(2):
+        for signal in ("q_m", "q_s", "v_m", "v_s", "F_h", "F_e"):
+            assert np.allclose(block(Gr, site, signal), R @ block(G, site, signal) @ R.T,
+                               rtol=0, atol=1e-9 * np.abs(G).max())
