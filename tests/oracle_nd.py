@@ -210,11 +210,19 @@ def _noise(sc: Scenario, n: int) -> list[list[list[float]]]:
 
 # ---- the controller: the 6 x 18 gain rows on the site's view ----
 
+def _polar(P) -> tuple[np.ndarray, np.ndarray]:
+    """P = R S, R orthogonal, S symmetric positive definite (from P's SVD U W V^T: R = U V^T,
+    S = V W V^T); set-up only."""
+    U, W, Vt = np.linalg.svd(np.array(P, dtype=float))
+    return U @ Vt, Vt.T @ np.diag(W) @ Vt
+
+
 def gain_rows(sc: Scenario) -> dict[str, list[list[float]]]:
     """{"m": rows F_m per axis, "s": rows F_s}; columns (q_m, q_s, v_m, v_s, F_h, F_e) each
-    over dof axes: the 1-DOF rows (`tests.oracle._rows`) on each axis, a per-axis key's own
-    value on its axis, a position-scale matrix P multiplying the q_m and v_m blocks (every
-    type's rows are linear in mu there)."""
+    over dof axes: the 1-DOF rows (`tests.oracle._rows`) on each axis with that axis's kp, kv,
+    lam, mu. A position-scale matrix P = R S is the README's frame map (F_s = Kp (P q_m - q_s)
+    - Kv v_s, F_m = lam R^T F_e): the rows at mu = 1, the master's q_m, v_m entering through
+    P, its F_h through R, the master's row leaving through R^T."""
     c, n = sc.controller, sc.dof
     if c.type == "state-space":
         raise ValueError("controller.type: state-space is not in the n-DOF oracle")
@@ -225,7 +233,6 @@ def gain_rows(sc: Scenario) -> dict[str, list[list[float]]]:
         v = getattr(c, key)
         return v[i] if isinstance(v, list) and not isinstance(v[0], list) else v
     matrix = isinstance(c.position_scale, list) and isinstance(c.position_scale[0], list)
-    P = c.position_scale if matrix else None
     out = {"m": [[0.0] * (6 * n) for _ in range(n)], "s": [[0.0] * (6 * n) for _ in range(n)]}
     for i in range(n):
         one = c.model_copy(update={"kp": axis("kp", i), "kv": axis("kv", i),
@@ -233,12 +240,31 @@ def gain_rows(sc: Scenario) -> dict[str, list[list[float]]]:
                                    "position_scale": 1.0 if matrix else axis("position_scale", i)})
         for p, row in zip(("m", "s"), _rows(one), strict=True):
             for b, g in enumerate(row):
-                if matrix and b in (0, 2):  # the q_m, v_m blocks: g P's row i
-                    for j in range(n):
-                        out[p][i][b * n + j] = g * P[i][j]
-                else:
-                    out[p][i][b * n + i] = g
-    return out
+                out[p][i][b * n + i] = g
+    if not matrix:
+        return out
+    P = np.array(c.position_scale, dtype=float)
+    R, _ = _polar(P)
+    into = np.eye(6 * n)  # the columns: q_m and v_m through P, F_h through R
+    for b, A in ((0, P), (2, P), (4, R)):
+        into[b * n:(b + 1) * n, b * n:(b + 1) * n] = A
+    m = R.T @ np.array(out["m"]) @ into
+    return {"m": m.tolist(), "s": (np.array(out["s"]) @ into).tolist()}
+
+
+def energy_weight(sc: Scenario) -> float:
+    """Eq. (15)'s one weight of the slave's power: lam / mu, per axis the same (lam_i / mu_i),
+    lam / s for a position scale s R; ValueError where the axes' weights differ."""
+    c, n = sc.controller, sc.dof
+    lam = c.force_scale if isinstance(c.force_scale, list) else [c.force_scale] * n
+    mu = c.position_scale
+    if isinstance(mu, list) and isinstance(mu[0], list):
+        w = [x / float(s) for x in lam for s in np.linalg.eigvalsh(_polar(mu)[1])]
+    else:
+        w = [x / m for x, m in zip(lam, mu if isinstance(mu, list) else [mu] * n, strict=True)]
+    if max(w) - min(w) > 1e-12 * max(w):
+        raise ValueError("controller.position_scale: lam / mu differs between the axes")
+    return w[0]
 
 
 def _apply(row, view, n) -> float:
@@ -310,19 +336,13 @@ def simulate_slowly_nd(sc: Scenario, preset: str, energy: str | None = None
     groups = [list(range(n))] if energy == "total" else [[i] for i in range(n)]
     G = range(len(groups))
     n_sub, noise, channel = _substeps(sc), _noise(sc, n), _received(sc)
-    c = sc.controller
     enabled = PRESETS[preset]["enabled"]
     per_port = enabled and PRESETS[preset]["balance"] == "per-port"
     two_layer = enabled and PRESETS[preset]["balance"] == "two-layer"
     dynamics = _option(sc, preset, "device_dynamics")
     diss = {"m": _option(sc, preset, "master_dissipation"),
             "s": _option(sc, preset, "slave_dissipation")}
-    lam, mu = c.force_scale, c.position_scale
-    scale = 1.0
-    if _option(sc, preset, "energy_scaling"):
-        if isinstance(lam, list) or isinstance(mu, list):
-            raise ValueError("controller: energy scaling needs one force and position scale")
-        scale = lam / mu
+    scale = energy_weight(sc) if _option(sc, preset, "energy_scaling") else 1.0
     rx_scale = {"m": scale, "s": 1.0 / scale}
     M, B = plant.M, plant.B
     # per group: the scalar mass, the reach R = 0.5 T M^-1 on its axes

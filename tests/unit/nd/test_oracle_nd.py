@@ -186,3 +186,28 @@ def test_the_vector_cut_scales_along_the_force():
     np.testing.assert_allclose(F, [0.6 * x, 0.8 * x], rtol=1e-12)
     assert fit_vec([0.5, 0.0], [1.0, 0.0], 1e-3, 1e-3, [0.0, 0.0],
                    [[r, 0.0], [0.0, r]], 0.0) == [0.5, 0.0]  # g = 0.5005 W: kept
+
+
+@pytest.mark.parametrize("controller", [
+    {"controller.type": "position-force"},
+    {"controller.type": "position-position", "controller.kp": [4000.0, 3000.0, 2000.0],
+     "controller.position_scale": [0.75, 0.5, 1.0]},
+    {"controller.type": "four-channel"},
+    {"controller.type": "position-position-reflected",
+     "controller.position_scale": [[0.0, -0.75, 0.0], [0.75, 0.0, 0.0], [0.0, 0.0, 0.75]]},
+    {"controller.type": "position-force",
+     "controller.position_scale": [[1.0, 0.2, 0.0], [0.0, 0.8, 0.0], [0.0, 0.0, 0.5]]},
+], ids=["pf", "pp-per-axis", "4ch", "rotation", "sheared"])
+def test_the_oracles_gain_rows_are_the_controllers_matrix(controller):
+    """The oracle's rows (the 1-DOF oracle's per axis, a matrix scale through its polar form
+    written here) equal `controllers.gains_nd.gain_matrix_nd`, written apart (1e-12)."""
+    from tests.oracle_nd import gain_rows
+
+    from telepass.controllers.gains_nd import gain_matrix_nd
+
+    sc = _press(dof=3, **controller)
+    mine = gain_rows(sc)
+    theirs = gain_matrix_nd(sc)
+    for site, p in enumerate(("m", "s")):
+        for i in range(3):
+            np.testing.assert_allclose(mine[p][i], theirs[site * 3 + i], rtol=0, atol=1e-12)
