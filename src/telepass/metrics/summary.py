@@ -36,6 +36,7 @@ import numpy as np
 from numba import njit
 
 from telepass.config.schema import Scenario
+from telepass.metrics.axes import UNITS as AXES_UNITS
 from telepass.metrics.contact import (
     DIVERGED,
     P_MAX_REBOUND,
@@ -63,6 +64,7 @@ from telepass.metrics.intent import (
     runaway_margin,
     segment_of,
 )
+from telepass.metrics.normal import normal_parameters, setpoint_along_normal
 from telepass.sim.channel import statistics as channel_statistics
 from telepass.sim.jit import JIT
 from telepass.sim.records import columns, reader, to_row, width
@@ -127,7 +129,8 @@ UNITS = {"duration": "s", "damper_energy": "J", "damper_force_rms": "N", "max_pe
          "position_drift_rms": "m", "position_drift_final": "m", "net_generated_energy": "J",
          "operator_presses": "1", "missed_presses": "1", "master_excursion": "m",
          "slave_excursion": "m", "felt_force_step_rms": "N", "felt_force_step_max": "N",
-         "felt_force_hf_rms": "N", "tank_level_min": "J", "operator_energy": "J"}
+         "felt_force_hf_rms": "N", "tank_level_min": "J", "operator_energy": "J",
+         **AXES_UNITS}
 INTEGER_FIELDS = ("press_count", "rebounds", "contact_episodes", "operator_presses",
                   "missed_presses")
 
@@ -183,12 +186,15 @@ def summary_parameters(scenario: Scenario, preset: str | None = None) -> np.ndar
                            float(scenario.sample_rate)))
     options = resolve(scenario.tdpc, preset)
     credits = plant_credits(options)
+    if scenario.dof == 1:
+        masses = scenario.master.mass, scenario.slave.mass
+        max_force, wall_sign = site_max_force(scenario, "master") or math.inf, env.wall_normal[0]
+    else:  # the rows are components along the normal (`telepass.metrics.normal`)
+        masses, max_force, wall_sign = normal_parameters(scenario)
     return np.concatenate([to_row(SummaryParams(float(scenario.sample_rate), q_w,
                                                 c.position_scale, c.force_scale, delay,
-                                                scenario.master.mass, scenario.slave.mass,
-                                                energy_scale(options, scenario), *credits,
-                                                site_max_force(scenario, "master")
-                                                or math.inf, env.wall_normal[0])),
+                                                *masses, energy_scale(options, scenario),
+                                                *credits, max_force, wall_sign)),
                            contact_parameters(scenario)])
 
 
@@ -401,14 +407,14 @@ def metrics_dict(row: np.ndarray, scenario: Scenario,
             contact["felt_stiffness_reason"] = reason
         contact["scaled_wall_stiffness"] = c.position_scale * c.force_scale * seg.stiffness
         if presses is not None:
-            entry["presses"] = [_press_dict(p, scenario.sample_rate, flags)
+            entry["presses"] = [press_dict(p, scenario.sample_rate, flags)
                                 for p in presses if int(p[P_SEG]) == i]
         segments.append(entry)
     return {"segments": segments, **run, "non_finite": bool(flags),
             "channel": channel_statistics(scenario)}
 
 
-def _press_dict(p: np.ndarray, sample_rate: float, flags: list[str]) -> dict[str, Any]:
+def press_dict(p: np.ndarray, sample_rate: float, flags: list[str]) -> dict[str, Any]:
     values = dict(zip(PRESS_FIELDS, p.tolist(), strict=True))
     return {"start": values["start"] / sample_rate, "end": values["end"] / sample_rate,
             "verdict": VERDICTS[int(values["verdict"])], "rebounds": int(values["rebounds"]),
@@ -425,8 +431,12 @@ def _press_dict(p: np.ndarray, sample_rate: float, flags: list[str]) -> dict[str
 
 def setpoint_at_samples(scenario: Scenario, n_samples: int) -> np.ndarray:
     """The operator's set-point x_d at samples k = 0 .. n_samples - 1 (as the batch has it);
-    read-only, shared by the runs that agree on it (`telepass.sim.setpoints.sample_table`)."""
+    read-only, shared by the runs that agree on it (`telepass.sim.setpoints.sample_table`);
+    with dof > 1 its component along the paper wall's normal, n . x_d."""
     from telepass.sim.setpoints import sample_table
+
+    if scenario.dof > 1:
+        return setpoint_along_normal(scenario, n_samples)
 
     return sample_table(scenario.human.setpoint, float(scenario.sample_rate), n_samples)
 
@@ -452,7 +462,7 @@ def kernel_metrics(scenario: Scenario, out: np.ndarray, n_valid: int,
     the operator (J)."""
     row, presses = run_summary(scenario, out, n_valid, preset)
     metrics = metrics_dict(row, scenario, presses)
-    if scenario.environment.walls:
+    if scenario.environment.walls and scenario.dof == 1:  # dof > 1: `summary_nd`'s
         metrics["walls"] = further_walls_dicts(scenario, out, n_valid)
     if preset == "two-layer" and n_valid:
         metrics["tank_level_min"] = float(min(out[TANK_M, :n_valid].min(),
@@ -468,7 +478,7 @@ def further_walls_dicts(scenario: Scenario, out: np.ndarray, n_valid: int) -> li
     walls = []
     for i, table in enumerate(further_wall_presses(scenario, out, n_valid, x_d)):
         flags: list[str] = []
-        presses = [{**_press_dict(p, scenario.sample_rate, flags), "segment": int(p[P_SEG])}
+        presses = [{**press_dict(p, scenario.sample_rate, flags), "segment": int(p[P_SEG])}
                    for p in table]
         worst = max((int(p[P_VERDICT]) for p in table), default=VERDICTS.index("no-contact"))
         walls.append({"key": f"environment.walls.{i}", "press_count": len(presses),
