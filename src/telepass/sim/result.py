@@ -12,6 +12,7 @@ import numpy as np
 from telepass.config.presets import TdpcOptions
 from telepass.config.schema import Scenario
 from telepass.sim.signals import SIGNALS, UNITS
+from telepass.sim.signals_nd import unit
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -67,11 +68,12 @@ class Result:
         return {"t": self.t, **self.series}
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the time series as CSV with a header row `name [unit]`."""
+        """Write the time series as CSV with a header row `name [unit]` (dof > 1: every row,
+        the per-axis ones `q_m_x`, ... included)."""
         path = Path(path)
         arrays = self.arrays()
         with path.open("w", newline="", encoding="utf-8") as fh:
-            csv.writer(fh).writerow(f"{name} [{UNITS[name]}]" for name in arrays)
+            csv.writer(fh).writerow(f"{name} [{unit(name)}]" for name in arrays)
             for start in range(0, len(self.t), CSV_BLOCK):  # bounded memory for long runs
                 # each float as repr() writes it, column by column (the csv module's own text)
                 columns = [list(map(repr, a[start:start + CSV_BLOCK].tolist()))
@@ -82,19 +84,31 @@ class Result:
     def to_xarray(self) -> xr.Dataset:
         """The run as an xarray Dataset: a `time` coordinate (s), one variable per signal with
         its `units`; attrs: the provenance fields, `label`, `tdpc_options` and `metrics` (the
-        RUN dict), as JSON text where a value is not a string or an integer (as `sweep.nc`)."""
+        RUN dict), as JSON text where a value is not a string or an integer (as `sweep.nc`).
+        With dof > 1 the per-axis rows are variables `q_m_axes`, ... on dims (time, axis)
+        (`telepass.io.axes_dataset`)."""
         import xarray as xr
 
         from telepass.io.provenance import header, netcdf_attrs, tdpc_options
 
         arrays = self.arrays()
         time = xr.Variable("time", arrays.pop("t"), attrs={"units": UNITS["t"]})
+        coords = {"time": time}
+        vectors = {}
+        if self.scenario.dof > 1:  # per-axis rows on an `axis` dimension
+            from telepass.io.axes_dataset import axis_coordinate, per_axis_rows, vector_variables
+
+            vectors = vector_variables(arrays, self.scenario.dof)
+            coords["axis"] = xr.Variable("axis", axis_coordinate(self.scenario.dof))
+            for name in per_axis_rows(arrays, self.scenario.dof):
+                del arrays[name]
         data = {name: xr.Variable("time", values, attrs={"units": UNITS[name]})
                 for name, values in arrays.items()}
+        data.update(vectors)
         attrs = {"title": f"telepass run of '{self.scenario.name}', TDPC '{self.tdpc.label}'",
                  **header(self.scenario), "label": self.tdpc.label,
                  "tdpc_options": tdpc_options(self.tdpc), "metrics": self.metrics}
-        return xr.Dataset(data, coords={"time": time}, attrs=netcdf_attrs(attrs))
+        return xr.Dataset(data, coords=coords, attrs=netcdf_attrs(attrs))
 
     def plot(self, path: str | Path | None = None, *, fig: Figure | None = None,
              ax=None) -> Figure:
