@@ -5,10 +5,10 @@ import csv
 import numpy as np
 import pytest
 import xarray as xr
+from tests.unit.nd.embedded import embed, paper_run
 
 from telepass.sim.signals import SIGNALS
 from telepass.sim.signals_nd import axis_names
-from tests.unit.nd.embedded import embed, paper_run
 
 TILTED = (0.6, 0.8, 0.0)
 
