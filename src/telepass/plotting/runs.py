@@ -70,8 +70,12 @@ def _wall_line(ax, result: Result) -> None:
     """Every wall's surface, dashed (the paper's where there is a wall to touch), hatched on
     its solid side. In 1-DOF a plane n q = offset (n = +-1) lies at q = n offset."""
     env = result.scenario.environment
-    surfaces = [(env.wall_normal[0], env.wall_position, "wall $q_w$")] if env.has_wall else []
-    surfaces += [(w.normal[0], w.offset, f"walls.{i}") for i, w in enumerate(env.walls)]
+    if result.scenario.dof > 1:  # the rows are along the wall's normal: the paper wall at
+        # +q_w; the further walls are drawn by `telepass.plotting.trajectory_nd`
+        surfaces = [(1.0, env.wall_position, "wall $q_w$")] if env.has_wall else []
+    else:
+        surfaces = [(env.wall_normal[0], env.wall_position, "wall $q_w$")] if env.has_wall else []
+        surfaces += [(w.normal[0], w.offset, f"walls.{i}") for i, w in enumerate(env.walls)]
     for j, (n, offset, label) in enumerate(surfaces):
         ax.axhline(n * offset, color="k", lw=1, ls="--" if j == 0 else "-.", label=label)
         solid = (-math.inf, n * offset) if n > 0 else (n * offset, math.inf)
@@ -91,11 +95,13 @@ def _panels(n: int, width: float = 10.5, fig: Figure | None = None):
 
 
 def _positions(ax, result: Result) -> None:
+    along = " along the wall's normal" if result.scenario.dof > 1 else ""
     ax.plot(result.t, result.q_m, label="$q_m$ master")
     ax.plot(result.t, result.q_s, label="$q_s$ slave")
     _wall_line(ax, result)
     _mark_presses(ax, result)
-    ax.set(ylabel="position [m]", title="positions; presses shaded with their contact verdict")
+    ax.set(ylabel="position [m]",
+           title=f"positions{along}; presses shaded with their contact verdict")
 
 
 def _forces(ax, result: Result) -> None:
