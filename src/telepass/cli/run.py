@@ -69,9 +69,11 @@ def run(
         target = OutputDir(directory, "run").claim(
             ["metrics.json", *(f"timeseries-{label}.csv" for label in labels),
              *(f"figure-{label}.{ext}" for label in labels for ext in formats),
-             *(f"figure-compare.{ext}" for ext in formats if len(labels) > 1)])
+             *(f"figure-compare.{ext}" for ext in formats if len(labels) > 1),
+             *(name for label in labels for name in _nd_figures(sc, label, formats))])
         # loads matplotlib while the runs are computed
-        drawing = Drawing(["telepass.plotting.runs"])
+        drawing = Drawing(["telepass.plotting.runs",
+                           *(["telepass.plotting.trajectory_nd"] if sc.dof > 1 else [])])
         with closed_on_error(drawing):
             results = {label: simulate(sc, p) for label, p in zip(labels, presets, strict=True)}
             spreads = _seed_spreads(sc, presets, labels, seed_values)
@@ -84,6 +86,9 @@ def run(
                for ext in formats if len(results) > 1}
     figures.update({f"figure-{label}.{ext}": result.plot
                     for label, result in results.items() for ext in formats})
+    for label, result in results.items():
+        figures.update({name: partial(draw, result)
+                        for name, draw in _nd_figures(sc, label, formats).items()})
 
     def write_series() -> None:  # while the figures are drawn
         for label, result in results.items():
@@ -102,6 +107,18 @@ def run(
         sys.stdout.write(text)
         return
     _print_runs(sc.name, metrics["runs"], directory, metrics.get("seed_spread"))
+
+
+def _nd_figures(sc, label: str, formats: list[str]) -> dict:
+    """{file name: its drawing function} of a dof > 1 run's own figures (none in 1-DOF):
+    `trajectory-`, `normal-forces-` and `port-energy-<label>` (`plotting.trajectory_nd`)."""
+    if sc.dof == 1:
+        return {}
+    from telepass.plotting import trajectory_nd as nd
+
+    draws = {"trajectory": nd.plot_trajectory, "normal-forces": nd.plot_normal_forces,
+             "port-energy": nd.plot_port_energy}
+    return {f"{kind}-{label}.{ext}": draw for kind, draw in draws.items() for ext in formats}
 
 
 def _seed_spreads(sc, presets: list[str], labels: list[str], seeds: list[int]) -> dict:
@@ -195,6 +212,8 @@ def _print_runs(name: str, runs: dict[str, dict], directory: Path,
     if needed > console.width:  # long labels: widen rather than cut them
         console = new_console(needed)
     console.print(table)
+    if any("axes" in m for m in runs.values()):
+        _print_axes(console, runs)
     if spreads:
         _print_spreads(console, runs, spreads)
     console.print(f"written to {directory}/", highlight=False, markup=False)
@@ -217,3 +236,38 @@ def _print_spreads(console, runs: dict[str, dict], spreads: dict[str, dict]) -> 
                      f"damper [J] {spread_text(m['damper_energy'], '.4f')}",
                      f"drift RMS [m] {spread_text(m['position_drift_rms'], '.3g')}"):
             console.print(f"  {text}", highlight=False, markup=False)
+
+
+def _print_axes(console, runs: dict[str, dict]) -> None:
+    """A dof > 1 run's per-axis block: per preset the peaks and errors per axis and on the
+    norm, each further wall's verdict, and every device limit the run exceeded."""
+    def per_axis(m: dict, field: str, scale: float, fmt: str) -> str:
+        return " / ".join(_number(None if a[field] is None else scale * a[field], fmt)
+                          for a in m["axes"].values())
+
+    for label, m in runs.items():
+        names = "/".join(m["axes"])
+        norm = m["norm"]
+        lines = [f"q_s peak [mm] {per_axis(m, 'q_s_peak', 1e3, '.1f')}, position error RMS "
+                 f"[mm] {per_axis(m, 'position_error_rms', 1e3, '.2f')}, F_e peak [N] "
+                 f"{per_axis(m, 'F_e_peak', 1.0, '.2f')}",
+                 f"norm: |mu q_m - q_s| peak [mm] "
+                 f"{_number(_scaled(norm['position_error_peak'], 1e3), '.2f')}, |F_e| peak [N] "
+                 f"{_number(norm['F_e_peak'], '.2f')}, slave path [m] "
+                 f"{_number(norm['slave_path_length'], '.3f')}"]
+        lines += [f"{w['key']} ({w['type']}): {w['verdict']}, {w['press_count']} presses, "
+                  f"{w['rebounds']} rebounds, peak {w['peak_force']:.3g} N"
+                  for w in m.get("walls", [])]
+        for site, entry in (m.get("device_limits") or {}).items():
+            over = [key for key, value in entry.items()
+                    if isinstance(value, dict) and value["exceeded"]]
+            if over:
+                lines.append(f"{site} device exceeds its {', '.join(over)} (metrics.json "
+                             "device_limits)")
+        console.print(f"{label} per axis ({names}):", highlight=False, markup=False)
+        for text in lines:
+            console.print(f"  {text}", highlight=False, markup=False)
+
+
+def _scaled(value: float | None, scale: float) -> float | None:
+    return None if value is None else scale * value
