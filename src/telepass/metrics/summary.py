@@ -475,16 +475,18 @@ def further_walls_dicts(scenario: Scenario, out: np.ndarray, n_valid: int) -> li
     """Each further wall's contact: its key, press count, worst verdict (`no-contact` without
     a press), rebounds and presses (each with the index of the wall's segment it began in)."""
     x_d = setpoint_at_samples(scenario, out.shape[1])
-    walls = []
-    for i, table in enumerate(further_wall_presses(scenario, out, n_valid, x_d)):
-        flags: list[str] = []
-        presses = [{**press_dict(p, scenario.sample_rate, flags), "segment": int(p[P_SEG])}
-                   for p in table]
-        worst = max((int(p[P_VERDICT]) for p in table), default=VERDICTS.index("no-contact"))
-        walls.append({"key": f"environment.walls.{i}", "press_count": len(presses),
-                      "verdict": VERDICTS[worst],
-                      "rebounds": sum(p["rebounds"] for p in presses), "presses": presses})
-    return walls
+    return [wall_dict(f"environment.walls.{i}", table, scenario.sample_rate)
+            for i, table in enumerate(further_wall_presses(scenario, out, n_valid, x_d))]
+
+
+def wall_dict(key: str, table: np.ndarray, sample_rate: float, **fields) -> dict[str, Any]:
+    """One wall's entry of `metrics["walls"]` from its press table: key, press count, worst
+    verdict, rebounds, then `fields`, then the presses."""
+    flags: list[str] = []
+    presses = [{**press_dict(p, sample_rate, flags), "segment": int(p[P_SEG])} for p in table]
+    worst = max((int(p[P_VERDICT]) for p in table), default=VERDICTS.index("no-contact"))
+    return {"key": key, "press_count": len(presses), "verdict": VERDICTS[worst],
+            "rebounds": sum(p["rebounds"] for p in presses), **fields, "presses": presses}
 
 
 def flatten(metrics: dict[str, Any], prefix: str = "") -> dict[str, Any]:

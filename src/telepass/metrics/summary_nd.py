@@ -26,10 +26,9 @@ import numpy as np
 
 from telepass.config.devices import device_axes
 from telepass.metrics.axes import axis_metrics, norm_metrics, vector
-from telepass.metrics.contact import P_SEG, P_VERDICT, VERDICTS
 from telepass.metrics.contact_nd import wall_presses, wall_traces
 from telepass.metrics.energy import net_generated_energy
-from telepass.metrics.summary import kernel_metrics, press_dict
+from telepass.metrics.summary import kernel_metrics, wall_dict
 
 
 def speed_for_energy(scenario, site: str, v: np.ndarray) -> tuple[np.ndarray, float]:
@@ -66,17 +65,11 @@ def walls_dicts(scenario, series: Mapping[str, np.ndarray], n_total: int) -> lis
     for trace in wall_traces(scenario, series):
         if trace.key == "environment":
             continue  # the paper wall: `segments`
-        flags: list[str] = []
         table = wall_presses(scenario, series, trace, x_d, n_total)
-        presses = [{**press_dict(p, scenario.sample_rate, flags), "segment": int(p[P_SEG])}
-                   for p in table]
-        worst = max((int(p[P_VERDICT]) for p in table), default=VERDICTS.index("no-contact"))
-        walls.append({"key": trace.key, "type": trace.type, "press_count": len(presses),
-                      "verdict": VERDICTS[worst],
-                      "rebounds": sum(p["rebounds"] for p in presses),
-                      "peak_force": float(trace.force.max()) if n_valid else 0.0,
-                      "max_penetration": float(max(trace.d.max(), 0.0)) if n_valid else 0.0,
-                      "presses": presses})
+        walls.append(wall_dict(
+            trace.key, table, scenario.sample_rate, type=trace.type,
+            peak_force=float(trace.force.max()) if n_valid else 0.0,
+            max_penetration=float(max(trace.d.max(), 0.0)) if n_valid else 0.0))
     return walls
 
 
