@@ -48,20 +48,28 @@ class Result:
         raise AttributeError(f"{type(self).__name__!r} has no attribute {name!r} (signals: "
                              f"{', '.join(SIGNALS)})")
 
+    @property
+    def dof(self) -> int:
+        """The run's translational axes (`scenario.dof`; dof > 1 adds `q_m_x` ... to series)."""
+        return self.scenario.dof
+
     @classmethod
     def from_kernel(cls, scenario: Scenario, tdpc: TdpcOptions, out: np.ndarray,
-                    n_valid: int) -> Result:
-        """The run in `out` (`run_sites`'s array, SIGNALS x samples): its rows become the
-        Result's arrays, without a copy, so `out` must not be reused."""
+                    n_valid: int, names: tuple[str, ...] = SIGNALS) -> Result:
+        """The run in `out` (the kernel's array, one row per name of `names`, SIGNALS first:
+        `telepass.sim.signals_nd.signal_names`): its rows become the Result's arrays, without
+        a copy, so `out` must not be reused."""
         from telepass.metrics.summary import kernel_metrics
+        from telepass.metrics.summary_nd import kernel_metrics_nd
 
         n_total = out.shape[1]
         # rows of `out` (C order: each is contiguous), not copies: `out` is the run's own
-        series = {name: out[i, :n_valid] for i, name in enumerate(SIGNALS)}
+        series = {name: out[i, :n_valid] for i, name in enumerate(names)}
         t = np.arange(n_valid) / scenario.sample_rate
+        metrics = (kernel_metrics(scenario, out, n_valid, tdpc.preset) if scenario.dof == 1
+                   else kernel_metrics_nd(scenario, out, names, n_valid, tdpc.preset))
         return cls(scenario=scenario, tdpc=tdpc, t=t, series=series,
-                   diverged=n_valid < n_total,
-                   metrics=kernel_metrics(scenario, out, n_valid, tdpc.preset))
+                   diverged=n_valid < n_total, metrics=metrics)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """All time series by name, `t` first."""
@@ -102,7 +110,7 @@ class Result:
             coords["axis"] = xr.Variable("axis", axis_coordinate(self.scenario.dof))
             for name in per_axis_rows(arrays, self.scenario.dof):
                 del arrays[name]
-        data = {name: xr.Variable("time", values, attrs={"units": UNITS[name]})
+        data = {name: xr.Variable("time", values, attrs={"units": unit(name)})
                 for name, values in arrays.items()}
         data.update(vectors)
         attrs = {"title": f"telepass run of '{self.scenario.name}', TDPC '{self.tdpc.label}'",
