@@ -19,13 +19,14 @@ per-axis run is the 1-DOF run on each axis, as nd-spec asks.
 Choices nd-spec leaves open, made here (FINDINGS.md lists them for the kernel's owner):
 - a group's scalar mass (the damper's cap d_max = M fs, the harvest's floor, the tank
   damper's cap M fs) is the smallest diagonal mass of its axes (nd-spec: "the smallest
-  diagonal mass"; M_xx for an isotropic device);
+  diagonal mass"; M_xx for an isotropic device), and for a coupled inertia its smallest
+  eigenvalue, the lightest direction (as the kernel's `sim.nd.plant.smallest_mass`);
 - `lack` adds the group's refused energy and max(sum over axes of closing_energy (or
   drift_energy) - max(margin, 0), 0);
 - the refused energy is T (g_F(F) + sigma |F| - g_F(target) - sigma |target|), the terms
   left to right as the 1-DOF oracle writes it;
-- the tank damper's mean square speed is that of the sine along the group's axes
-  (0.5 (A w |u_group|)^2; the 1-DOF rule for a group of every axis);
+- the tank damper's mean square speed is the sine's own, 0.5 (A w)^2, on every group (as
+  the kernel's `presets.tank_damping` on the scenario);
 - an axis's actuator limit: the device's per-axis `max_force`, else its `max_force_norm`
   on the norm, else `actuators.max_force` per axis.
 """
@@ -346,7 +347,8 @@ def simulate_slowly_nd(sc: Scenario, preset: str, energy: str | None = None
     rx_scale = {"m": scale, "s": 1.0 / scale}
     M, B = plant.M, plant.B
     # per group: the scalar mass, the reach R = 0.5 T M^-1 on its axes
-    mass = {p: [min(M[p][i][i] for i in g) for g in groups] for p in M}
+    mass = {p: [float(np.linalg.eigvalsh(np.array(M[p]))[0]) if plant.full[p]
+                else min(M[p][i][i] for i in g) for g in groups] for p in M}
     reach = {p: [_sub([[0.5 * T * x for x in r] for r in plant.Minv[p]], g) if plant.full[p]
                  else [[T / (2.0 * M[p][i][i]) if i == j else 0.0 for j in g] for i in g]
                  for g in groups] for p in M}
@@ -359,16 +361,15 @@ def simulate_slowly_nd(sc: Scenario, preset: str, energy: str | None = None
     tk = sc.tdpc
     H_d, H_max = tk.tank_levels
     tk_damping = []
-    for gi, g in enumerate(groups):
+    for gi in G:
         M_T = mass["m"][gi] * fs
         if tk.tank_damping is not None:
             tk_damping.append(tk.tank_damping)
             continue
         sp = sc.human.setpoint
         ms = 0.0
-        if sp.type == "sine":
-            u = [1.0] + [0.0] * (n - 1) if sp.direction is None else list(sp.direction)
-            ms = 0.5 * (sp.amplitude * 2 * math.pi * sp.frequency * _norm([u[i] for i in g])) ** 2
+        if sp.type == "sine":  # the set-point's own speed, on every group
+            ms = 0.5 * (sp.amplitude * 2 * math.pi * sp.frequency) ** 2
         t_rt = sum(sc.channel.direction(d).delay + sc.channel.direction(d).jitter
                    for d in ("forward", "backward"))
         tk_damping.append(min(M_T, 1.3 * H_d / (ms * t_rt)) if ms * t_rt else M_T)
@@ -654,19 +655,34 @@ def _sum(xs) -> float:
     return acc
 
 
-def assert_agrees_nd(sc: Scenario, preset: str):
+def kernel_rows(sc: Scenario, preset: str) -> dict[str, np.ndarray]:
+    """The compiled n-DOF loop's rows by name, without the `Result` and its metrics."""
+    from telepass.config.presets import resolve
+    from telepass.sim.nd.build import site_inputs_nd
+    from telepass.sim.nd.loop import run_sites_nd
+    from telepass.sim.signals_nd import signal_names
+
+    options = resolve(sc.tdpc, preset)
+    names = signal_names(sc.dof, options.energy == "per-axis")
+    out = np.zeros((len(names), sc.n_samples + 1))
+    n_valid = run_sites_nd(*site_inputs_nd(sc, options), out)
+    return {name: out[i, :n_valid] for i, name in enumerate(names)}
+
+
+def assert_agrees_nd(sc: Scenario, preset: str, rows: dict | None = None) -> dict:
     """Every row of the compiled n-DOF run of `sc` under `preset` (its `tdpc.energy`) equals
     this oracle's to 1e-9 of the row's scale (at least 1 m, N or J): the 1-DOF oracle's
     tolerance (`tests.oracle.assert_agrees`), the sums over axes of nd-spec being taken in
-    the same order on both sides. Returns the compiled run (a `telepass` Result)."""
+    the same order on both sides. `rows`: the kernel's (`kernel_rows`), default
+    `telepass.simulate(sc, preset).series`. Returns them."""
     import telepass
 
-    fast = telepass.simulate(sc, preset)
+    fast = telepass.simulate(sc, preset).series if rows is None else rows
     slow = simulate_slowly_nd(sc, preset)
-    assert len(slow["q_m"]) == len(fast.t)
     for name, values in slow.items():
         expected = np.array(values)
+        assert len(fast[name]) == len(expected), name
         scale = max(1.0, float(np.abs(expected).max(initial=0.0)))
-        np.testing.assert_allclose(np.asarray(fast.series[name]), expected, rtol=0,
+        np.testing.assert_allclose(np.asarray(fast[name]), expected, rtol=0,
                                    atol=1e-9 * scale, err_msg=name)
     return fast
