@@ -67,3 +67,13 @@ def test_a_norm_limit_under_per_axis_energy_agrees():
     sc = _press({**_corner(0.5, 2.0), "master.max_force_norm": 8.0,
                  "tdpc.energy": "per-axis"})
     assert_agrees_nd(sc, "delayed")
+
+
+@pytest.mark.parametrize("example", ["corner", "tilted-wall"])
+@pytest.mark.parametrize("energy", ["total", "per-axis"])
+def test_the_examples_agree_over_their_first_half_second(example, energy):
+    from pathlib import Path
+
+    path = Path(__file__).parents[3] / "examples" / f"{example}.toml"
+    sc = telepass.load_scenario(str(path), {"duration": 0.5, "tdpc.energy": energy})
+    assert_agrees_nd(sc, "extended")
