@@ -1,35 +1,16 @@
-"""`telepass run` on a dof > 1 scenario: its figures beside the usual one, the per-axis block.
-
-Until the n-DOF kernel lands, the run is a real 1-DOF run embedded along x
-(`tests.unit.nd.embedded`), put in place of `simulate`; everything after it is the command's.
-"""
+"""`telepass run` on a dof > 1 scenario: its figures beside the usual one, the per-axis block."""
 
 import json
 
-import pytest
-from tests.unit.nd.embedded import embed
 from typer.testing import CliRunner
 
-import telepass.config.dof
-import telepass.sim.simulate
 from telepass.cli.main import app
-from telepass.config.loading import load_scenario
 
 WALLS = "tests/unit/nd/walls_nd.toml"
-real_simulate = telepass.sim.simulate.simulate
 
 
-@pytest.fixture
-def embedded(monkeypatch):
-    def simulate(sc, preset=None):
-        one = real_simulate(load_scenario("paper", ["duration=2"]), preset)
-        return embed(one, (1.0, 0.0, 0.0), scenario=sc)
-
-    monkeypatch.setattr(telepass.sim.simulate, "simulate", simulate)
-    monkeypatch.setattr(telepass.config.dof, "require_time_domain", lambda sc: None)
-
-
-def test_run_writes_the_nd_figures_and_prints_the_axes(embedded, tmp_path):
+def test_run_writes_the_nd_figures_and_prints_the_axes(tmp_path):
+    # 2 s: the slave (x up to 0.22 m) reaches the sphere (x from 0.15 m) and presses it
     result = CliRunner().invoke(app, ["run", WALLS, "--set", "duration=2",
                                       "--set", "master.workspace_radius=0.1",
                                       "--out", str(tmp_path)], env={"COLUMNS": "250"})
@@ -44,6 +25,7 @@ def test_run_writes_the_nd_figures_and_prints_the_axes(embedded, tmp_path):
     assert f"extended per axis (x/y/z): q_s peak [mm] {1e3 * x['q_s_peak']:.1f} / 0.0 / 0.0" \
         in text
     sphere = run["walls"][0]
+    assert sphere["press_count"] >= 1 and sphere["peak_force"] > 0.0
     assert (f"environment.walls.0 (sphere): {sphere['verdict']}, {sphere['press_count']} "
             "presses") in text
     # the master's 0.1 m workspace: the operator's stroke goes beyond it, reported
