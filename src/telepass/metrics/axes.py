@@ -12,9 +12,9 @@ the per-axis rows `q_m_x`, `q_m_y`, ...:
   |mu q_m - q_s|, the peaks of |F_e|, |F_h|, |F_m|, |F_s|, and the path lengths of master
   (its own frame) and slave, the sums of |q(k+1) - q(k)|.
 
-mu is `controller.position_scale`: a number is mu times the identity, a matrix is used as
-given (master frame to slave frame). Non-finite values (a run that overflowed before it was
-caught) are null.
+mu is `controller.position_scale` as the matrix P of `telepass.controllers.gains_nd` (a
+number: mu I; a list: diagonal; a matrix as given), the ideal q_s = P q_m. Non-finite values
+(a run that overflowed before it was caught) are null.
 """
 
 from __future__ import annotations
@@ -39,9 +39,11 @@ def vector(series: Mapping[str, np.ndarray], name: str, dof: int) -> np.ndarray:
 
 
 def position_scale(scenario) -> np.ndarray:
-    """mu as a dof x dof matrix (master frame to slave frame)."""
-    mu = np.asarray(scenario.controller.position_scale, dtype=float)
-    return mu * np.eye(scenario.dof) if mu.ndim == 0 else mu[:scenario.dof, :scenario.dof]
+    """mu as a dof x dof matrix P, master frame to slave frame
+    (`telepass.controllers.per_axis.position_scale_matrix`)."""
+    from telepass.controllers.per_axis import position_scale_matrix
+
+    return position_scale_matrix(scenario.controller, scenario.dof)
 
 
 def scaled_master(scenario, series: Mapping[str, np.ndarray]) -> np.ndarray:

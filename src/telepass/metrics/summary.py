@@ -64,7 +64,7 @@ from telepass.metrics.intent import (
     runaway_margin,
     segment_of,
 )
-from telepass.metrics.normal import normal_parameters, setpoint_along_normal
+from telepass.metrics.normal import normal_parameters, normal_scales, setpoint_along_normal
 from telepass.sim.channel import statistics as channel_statistics
 from telepass.sim.jit import JIT
 from telepass.sim.records import columns, reader, to_row, width
@@ -180,7 +180,7 @@ def summary_parameters(scenario: Scenario, preset: str | None = None) -> np.ndar
     from telepass.config.presets import energy_scale, plant_credits, resolve
     from telepass.sim.delays import to_samples
 
-    c, env = scenario.controller, scenario.environment
+    env = scenario.environment
     q_w = env.wall_position if env.has_wall else -math.inf
     delay = int(to_samples(scenario.channel.direction("forward").delay,
                            float(scenario.sample_rate)))
@@ -192,7 +192,7 @@ def summary_parameters(scenario: Scenario, preset: str | None = None) -> np.ndar
     else:  # the rows are components along the normal (`telepass.metrics.normal`)
         masses, max_force, wall_sign = normal_parameters(scenario)
     return np.concatenate([to_row(SummaryParams(float(scenario.sample_rate), q_w,
-                                                c.position_scale, c.force_scale, delay,
+                                                *normal_scales(scenario), delay,
                                                 *masses, energy_scale(options, scenario),
                                                 *credits, max_force, wall_sign)),
                            contact_parameters(scenario)])
@@ -385,7 +385,8 @@ def metrics_dict(row: np.ndarray, scenario: Scenario,
                            for name, v in zip(RUN_FIELDS, row[:_N_RUN].tolist(), strict=True)}
     run["diverged"] = bool(run["diverged"])
     run["unpaid_energy"] = {port: run.pop(f"unpaid_energy.{port}") for port in ("master", "slave")}
-    env, c = scenario.environment, scenario.controller
+    env = scenario.environment
+    mu, lam = normal_scales(scenario)
     ends = [seg.start for seg in env.segments[1:]] + [scenario.duration]
     segments = []
     for i, (seg, end) in enumerate(zip(env.segments, ends, strict=True)):
@@ -405,7 +406,7 @@ def metrics_dict(row: np.ndarray, scenario: Scenario,
             round(contact["duration"] * scenario.sample_rate))
         if presses is not None:
             contact["felt_stiffness_reason"] = reason
-        contact["scaled_wall_stiffness"] = c.position_scale * c.force_scale * seg.stiffness
+        contact["scaled_wall_stiffness"] = mu * lam * seg.stiffness
         if presses is not None:
             entry["presses"] = [press_dict(p, scenario.sample_rate, flags)
                                 for p in presses if int(p[P_SEG]) == i]

@@ -135,3 +135,16 @@ def test_further_walls_per_contact(run):
     assert sphere["press_count"] >= 2 and len(sphere["presses"]) == sphere["press_count"]
     # the box lies at y = 0.5 m, never reached
     assert box["press_count"] == 0 and box["verdict"] == "no-contact" and box["peak_force"] == 0
+
+
+def test_a_rotating_position_scale_along_the_normal():
+    from telepass.metrics.normal import normal_scales, setpoint_along_normal
+
+    # P = 0.75 R(90 deg) maps the master's x onto the slave's y; wall normal y: mu_n =
+    # |P^T n| = 0.75, lam_n = lam = 0.5, and n . (P x_d) / mu_n is the sine along x itself
+    sc = load_scenario("paper", ["dof=2", "environment.wall_normal=[0.0, 1.0]",
+                                 "controller.position_scale=[[0.0, -0.75], [0.75, 0.0]]"])
+    assert normal_scales(sc) == (0.75, 0.5)
+    along = setpoint_along_normal(sc, 1001)
+    x_d = trajectory(sc.human.setpoint, np.arange(1001) / 1000.0, 2)[0][:, 0]
+    assert np.allclose(along, x_d, rtol=0, atol=1e-15) and abs(along).max() > 0.3
