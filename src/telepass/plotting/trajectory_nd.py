@@ -200,13 +200,14 @@ def plot_port_energy(result: Result, path: str | Path | None = None) -> Figure:
     axes = fig.subplots(2, 1, sharex=True)
     for ax, (port, work, margin) in zip(axes, (("master", "W_m", "margin_m"),
                                                ("slave", "W_s", "margin_s")), strict=True):
+        per_axis = axis_name(margin, 0) in s  # tdpc.energy = "per-axis"
         ax.plot(result.t, s[work], color="C0", label=f"${work}$ actuator work (plant)")
-        ax.plot(result.t, s[margin], color="C2", label="observer margin (total)")
-        for i in range(sc.dof):
+        ax.plot(result.t, s[margin], color="C2",
+                label="observer margin (" + ("sum of the axes)" if per_axis else "total)"))
+        for i in range(sc.dof if per_axis else 0):
             name = axis_name(margin, i)
-            if name in s:  # tdpc.energy = "per-axis"
-                ax.plot(result.t, s[name], lw=0.8, ls="--", color=f"C{3 + i}",
-                        label=f"margin, {AXES[i]} axis")
+            ax.plot(result.t, s[name], lw=0.8, ls="--", color=f"C{3 + i}",
+                    label=f"margin, {AXES[i]} axis")
         ax.axhline(0.0, color="k", lw=0.8)
         ax.set(ylabel="energy [J]", title=f"{port} port")
         ax.title.set_fontsize(9)

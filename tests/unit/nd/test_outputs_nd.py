@@ -44,3 +44,18 @@ def test_xarray_axis_dimension_and_netcdf_round_trip(tilted, tmp_path):
     with xr.open_dataset(tmp_path / "run.nc", engine="netcdf4") as back:
         assert np.array_equal(back["q_m_axes"].values, ds["q_m_axes"].values)
         assert back["axis"].values.tolist() == ["x", "y", "z"]
+
+
+def test_per_axis_energies_on_the_axis_dimension():
+    from telepass.config.loading import load_scenario
+    from telepass.plotting.trajectory_nd import plot_port_energy
+    from telepass.sim.simulate import simulate
+
+    run = simulate(load_scenario("paper", ["dof=2", "duration=2", "tdpc.energy=per-axis"]))
+    ds = run.to_xarray()
+    assert ds["margin_m_axes"].dims == ("time", "axis")
+    assert ds["axis"].values.tolist() == ["x", "y"]
+    assert np.array_equal(ds["margin_m_axes"].sel(axis="x").values, run.series["margin_m_x"])
+    labels = [line.get_label() for line in plot_port_energy(run).axes[0].lines]
+    assert labels[1:4] == ["observer margin (sum of the axes)", "margin, x axis",
+                          "margin, y axis"]
