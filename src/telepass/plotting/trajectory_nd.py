@@ -179,8 +179,8 @@ def plot_normal_forces(result: Result, path: str | Path | None = None) -> Figure
     if not traces:
         force_ax.text(0.5, 0.5, "no wall", transform=force_ax.transAxes, ha="center")
     force_ax.set(ylabel="normal force [N]",
-                 title="each wall's force on the slave along its normal; presses shaded "
-                       "(green stable, red bouncing)")
+                 title="each wall's force on the slave along its normal; presses shaded by verdict "
+                       "(green stable, olive decaying, red bouncing)")
     depth_ax.set(ylabel="penetration [mm]", xlabel="time [s]", title="penetration")
     for ax in (force_ax, depth_ax):
         ax.grid(alpha=0.3)

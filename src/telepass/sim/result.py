@@ -60,14 +60,17 @@ class Result:
         `telepass.sim.signals_nd.signal_names`): its rows become the Result's arrays, without
         a copy, so `out` must not be reused."""
         from telepass.metrics.summary import kernel_metrics
-        from telepass.metrics.summary_nd import kernel_metrics_nd
 
         n_total = out.shape[1]
         # rows of `out` (C order: each is contiguous), not copies: `out` is the run's own
         series = {name: out[i, :n_valid] for i, name in enumerate(names)}
         t = np.arange(n_valid) / scenario.sample_rate
-        metrics = (kernel_metrics(scenario, out, n_valid, tdpc.preset) if scenario.dof == 1
-                   else kernel_metrics_nd(scenario, out, names, n_valid, tdpc.preset))
+        if scenario.dof == 1:
+            metrics = kernel_metrics(scenario, out, n_valid, tdpc.preset)
+        else:  # the per-axis, norm and per-wall metrics too
+            from telepass.metrics.summary_nd import kernel_metrics_nd
+
+            metrics = kernel_metrics_nd(scenario, out, names, n_valid, tdpc.preset)
         return cls(scenario=scenario, tdpc=tdpc, t=t, series=series,
                    diverged=n_valid < n_total, metrics=metrics)
 
