@@ -277,10 +277,15 @@ def tank_desired_default(scenario: Scenario) -> float:
     of b v^2 over a period is half its peak), 0 for a constant set-point.
     """
     rt = round_trip(scenario)
-    if rt == 0.0 or scenario.dof > 1:  # nothing to wait for (and no inf * 0 for an
-        return TANK_BASE  # overflowing set-point); dof > 1: no time-domain kernel yet
+    if rt == 0.0:  # nothing to wait for (and no inf * 0 for an overflowing set-point)
+        return TANK_BASE
     speed = scenario.controller.position_scale * setpoint_speed(scenario)
-    return TANK_BASE + 0.5 * scenario.slave.damping * speed * speed * rt
+    b_s = scenario.slave.damping
+    if scenario.dof > 1:  # b_s along the sine's direction u: u^T B_s u (default u = x)
+        u = getattr(scenario.human.setpoint, "direction", None) or [1.0]
+        per_axis = b_s if isinstance(b_s, list) else [b_s] * scenario.dof
+        b_s = sum(ui * ui * bi for ui, bi in zip(u, per_axis, strict=False))
+    return TANK_BASE + 0.5 * float(b_s) * speed * speed * rt
 
 
 def setpoint_speed(scenario: Scenario) -> float:
