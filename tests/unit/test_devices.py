@@ -133,11 +133,9 @@ def test_the_run_reports_the_limits_it_exceeded(touch_runs):
 
 
 def test_the_time_domain_commands_refuse_more_than_one_dof(tmp_path):
-    with pytest.raises(telepass.ScenarioError, match=r"^scenario 'paper': dof: 3 axes: the "
-                       r"time-domain kernel is 1-DOF in this version; telepass design"):
-        telepass.simulate("paper", overrides={"dof": 3})
+    # `run` and `telepass.simulate` run dof > 1 (`telepass.sim.nd`); the others do not yet
     runner = CliRunner()
-    for command in (["run"], ["sweep", "--grid", "controller.kp=1,2"], ["complementarity"],
+    for command in (["sweep", "--grid", "controller.kp=1,2"], ["complementarity"],
                     ["loopback"], ["identify"]):
         res = runner.invoke(app, [command[0], "paper", *command[1:], "--set", "dof=2",
                                   "--out", str(tmp_path / command[0])])

@@ -63,3 +63,10 @@ def test_state_space_controllers_are_refused_for_dof_above_1():
                                  "controller.D": [[0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0]]})
     with pytest.raises(ScenarioError, match=r"controller\.type: 'state-space'"):
         site_parameters_nd(sc, resolve(sc.tdpc))
+
+
+def test_the_label_names_per_axis_energy():
+    sc = load_scenario("paper", {"dof": 3, "tdpc.energy": "per-axis"})
+    assert resolve(sc.tdpc, "extended").label == "extended+energy=per-axis"
+    assert resolve(sc.tdpc, "none").label == "none"  # no balance: nothing to name
+    assert resolve(load_scenario("paper", {"dof": 3}).tdpc, "extended").label == "extended"
