@@ -165,6 +165,15 @@ def tables(scenario: Scenario) -> tuple[Arrivals, Arrivals] | None:
                  for stream, name in enumerate(DIRECTIONS))
 
 
+def channel_tables(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """`received` of the forward and backward channel; empty if ideal (the kernels' form)."""
+    found = tables(scenario)
+    if found is None:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    return found[0].received, found[1].received
+
+
 def statistics(scenario: Scenario) -> dict[str, dict[str, float | int]]:
     """Per direction: packets sent and lost, mean and max delay [s], reordered (RFC 4737)."""
     found = tables(scenario)

@@ -12,7 +12,7 @@ from telepass.config.schema import Scenario
 from telepass.errors import ScenarioError
 from telepass.sim import coldstart
 from telepass.sim.budget import check_run_bytes
-from telepass.sim.channel import tables
+from telepass.sim.channel import channel_tables
 from telepass.sim.loop import run_sites
 from telepass.sim.plant import ABSENT, MAX_WALL_SEGMENTS, MAX_WALLS, Plant, WalledPlant
 from telepass.sim.result import Result
@@ -96,15 +96,6 @@ def force_noise(scenario: Scenario) -> np.ndarray:
     if std == 0.0:
         return np.zeros((2, 0))
     return np.random.default_rng(scenario.seed).normal(0.0, std, (2, scenario.n_samples + 1))
-
-
-def channel_tables(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """`received` of the forward and backward channel (`telepass.sim.channel`); empty if ideal."""
-    found = tables(scenario)
-    if found is None:
-        empty = np.zeros(0, dtype=np.int64)
-        return empty, empty
-    return found[0].received, found[1].received
 
 
 def site_inputs(scenario: Scenario, options) -> tuple:

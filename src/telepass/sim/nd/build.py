@@ -200,9 +200,9 @@ def force_noise_nd(scenario) -> np.ndarray:
 def site_inputs_nd(scenario, options) -> tuple:
     """The arguments of `telepass.sim.nd.loop.run_sites_nd` (all but the output array)."""
     from telepass.sim.budget import check_run_bytes
+    from telepass.sim.channel import channel_tables
     from telepass.sim.nd.plant import plant_nd, setpoint_table_nd, substeps_nd
     from telepass.sim.nd.sites import at_rest_nd, initial_state_nd
-    from telepass.sim.simulate import channel_tables
     from telepass.sim.sites import quantise
 
     n_sub = substeps_nd(scenario)
