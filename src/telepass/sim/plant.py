@@ -22,6 +22,10 @@ from telepass.sim.records import Vec, batch_reader, columns, reader, width, writ
 from telepass.sim.setpoints import setpoint_stage
 
 DIVERGENCE_LIMIT = 10.0  # m or m/s: a state beyond this is reported as diverged
+# Largest (rate x RK4 step): keeps the plant integration accurate, far inside RK4's stability
+# (`telepass.sim.simulate.plant_substeps`, `telepass.sim.nd.plant.substeps_nd`).
+MAX_RATE_STEP = 0.05
+MAX_SUBSTEPS = 1000  # walls up to ~1.5e9 N/m on the paper's slave at 1 kHz
 # Further walls in 1-DOF (`[[environment.walls]]`: planes of normal +1 or -1), at most
 # MAX_WALLS with at most MAX_WALL_SEGMENTS stiffness segments each
 MAX_WALLS, MAX_WALL_SEGMENTS = 2, 4

@@ -14,15 +14,19 @@ from telepass.sim import coldstart
 from telepass.sim.budget import check_run_bytes
 from telepass.sim.channel import channel_tables
 from telepass.sim.loop import run_sites
-from telepass.sim.plant import ABSENT, MAX_WALL_SEGMENTS, MAX_WALLS, Plant, WalledPlant
+from telepass.sim.plant import (
+    ABSENT,
+    MAX_RATE_STEP,
+    MAX_SUBSTEPS,
+    MAX_WALL_SEGMENTS,
+    MAX_WALLS,
+    Plant,
+    WalledPlant,
+)
 from telepass.sim.result import Result
 from telepass.sim.setpoints import setpoint_parameters, setpoint_table
 from telepass.sim.signals import SIGNALS
 from telepass.sim.sites import at_rest, initial_state, quantise, site_parameters
-
-# Largest (rate x RK4 step): keeps the plant integration accurate, far inside RK4's stability.
-MAX_RATE_STEP = 0.05
-MAX_SUBSTEPS = 1000  # walls up to ~1.5e9 N/m on the paper's slave at 1 kHz
 
 
 def simulate(scenario: Scenario | str, tdpc: str | None = None,

@@ -37,7 +37,7 @@ from telepass.sim.contact_forces import W_B, WALL_WIDTH, dot3, plane_force3, wal
 from telepass.sim.jit import JIT
 from telepass.sim.models import device_acceleration, human_force, stiffness_at
 from telepass.sim.nd import N_AXES
-from telepass.sim.plant import DIVERGENCE_LIMIT
+from telepass.sim.plant import DIVERGENCE_LIMIT, MAX_RATE_STEP, MAX_SUBSTEPS
 from telepass.sim.records import Vec, columns, reader, width, writer
 from telepass.sim.setpoints import stage_count
 from telepass.sim.setpoints_nd import trajectory
@@ -194,7 +194,6 @@ def substeps_nd(scenario) -> int:
     of its normal damping and its viscous friction; Coulomb friction's regularised slope
     (mu_c F_n / v_eps) depends on the force and is not counted. Refuses (ScenarioError naming
     the key) a mode that needs more than MAX_SUBSTEPS steps."""
-    from telepass.sim.simulate import MAX_RATE_STEP, MAX_SUBSTEPS  # it runs dof > 1 here
 
     master, slave = device_axes(scenario, "master"), device_axes(scenario, "slave")
     M, S = smallest_mass(master), smallest_mass(slave)
