@@ -25,6 +25,18 @@ bytes, P the number of `telepass.sim.sites.Packet` fields (9 today: 1312 bytes w
     end-16  16    tag: HMAC-SHA256 (`hmac.digest`) of all the bytes before it under the key,
                   truncated to its first 16 bytes
 
+Version 4 (n axes: `telepass.sim.nd.records.PacketND`, `layout_nd(n)`, n = 1 .. 3; a 1-DOF
+site sends version 3, unchanged) has the same header except bytes 46-47, axes [H]: n, the
+components each field carries. The payload is each `PacketND` field's first n components,
+field by field (q_x q_y q_z v_x ... for n = 3; for dH ... E_sent: energy channels 0 .. n-1),
+9 n doubles; the sums are dH, dK, dR accumulated per channel (3 n doubles); each of the W
+window entries is a sample's dH, dK, dR per channel (3 n doubles): 48 + 8 (12 n + 3 n W) + 16
+bytes (3 axes: 352 + 72 W). An Ethernet frame carries 1472 bytes of UDP payload
+(1500-byte MTU), beyond which IP fragments the datagram and a lost fragment loses it, so an
+n-axis site's window is at most `fitting_window` (15 entries for 3 axes, 25 for 2). A receiver of n axes refuses a datagram of another version
+(wrong_version) and, after its tag, one of another axis count (wrong_axes: a genuine peer of
+another dof); every other check below holds as for version 3. The hello stays version 3's.
+
 A hello (flag HELLO; `telepass.realtime.hello`) has the same header (window 0), then
 
     48      8     echo_session [Q]: the other site's nonce as this one last saw it (0: none yet)
@@ -61,7 +73,7 @@ W samples before it. For a longer gap it uses the difference of the accumulated 
 rounding) and counts it (`Receiver.approximated`).
 
 The receiver rejects, and counts (`Receiver.counters()`, timing.json), a datagram that:
-wrong_address: came from another address than the peer's (counted by the site's loop);
+wrong_axes: (version 4) carries another number of axes than the receiver's; wrong_address: came from another address than the peer's (counted by the site's loop);
 truncated: is shorter than its header says; oversized: is longer; bad_checksum: its magic is
 not b"TP"; wrong_version; bad_tag: not made with the key (forged, corrupted, another key);
 wrong_direction: a master's datagram at the master, or a slave's at the slave (reflected);
@@ -75,6 +87,7 @@ goes); stale: its sample is not newer than the packet already held (overtaken by
 
 from __future__ import annotations
 
+import functools
 import hmac
 import json
 import math
@@ -90,7 +103,8 @@ import numpy as np
 
 from telepass.sim.sites import Packet
 
-VERSION = 3
+VERSION = 3  # the 1-DOF layout (`Packet`)
+VERSION_ND = 4  # n axes (`PacketND`, `layout_nd`)
 MAGIC = b"TP"
 DEFAULT_WINDOW = 48
 PAYLOAD = 1
@@ -104,19 +118,88 @@ MAX_PENDING = 4096  # packets received and not yet used (a site's later samples,
 REPLAY_WINDOW = 8192  # sequence numbers remembered (at least; see Receiver)
 REJECTIONS = ("wrong_address", "truncated", "oversized", "bad_checksum", "wrong_version",
               "bad_tag", "wrong_direction", "wrong_session", "replayed", "out_of_window",
-              "non_finite", "pending_full", "stale")
+              "non_finite", "pending_full", "stale", "wrong_axes")
 
-PACKET_LAYOUT = tuple(Packet._fields)  # the payload's fields, in order
-P = len(PACKET_LAYOUT)
-DH = PACKET_LAYOUT.index("dH")  # dH, dK, dR: the increments a receiver sums over a gap
-if PACKET_LAYOUT[DH:DH + 3] != ("dH", "dK", "dR"):
-    raise ImportError("telepass.sim.sites.Packet: dH, dK, dR must be consecutive fields")
 _HEADER = struct.Struct("<2sBBQIIIqqIHH")
-_BODY = struct.Struct(f"<{P}d3d")
 HEADER_BYTES = _HEADER.size  # 48
-FIXED_BYTES = _HEADER.size + _BODY.size + TAG_BYTES  # a datagram with W = 0
-_ZEROS = (0.0,) * (P + 3)
 _HOLD_MAX = 2**32 - 1
+
+
+class Layout:
+    """What follows a datagram's header for one packet record: `version` 3 (`Packet`, one
+    float per field, `axes` 0) or 4 (`PacketND`, the first `axes` components of each field).
+
+    `fields`: the payload's fields in order; `P` floats in the payload, `E` = 3 x (floats
+    per field) the width of the increments block (dH, dK, dR, each per axis or channel) that
+    starts at payload column `DH`, of the sums and of each window entry.
+    """
+
+    def __init__(self, version: int, fields: tuple[str, ...], axes: int = 0):
+        per = max(axes, 1)
+        self.version, self.fields, self.axes = version, tuple(fields), axes
+        self.P, self.E = len(self.fields) * per, 3 * per
+        i = self.fields.index("dH")
+        if self.fields[i:i + 3] != ("dH", "dK", "dR"):
+            raise ImportError(f"{self.fields}: dH, dK, dR must be consecutive fields")
+        self.DH = i * per
+        self.body = struct.Struct(f"<{self.P}d{self.E}d")
+        self.zeros = (0.0,) * (self.P + self.E)
+
+    def size(self, window: int, axes: int | None = None) -> int:
+        """Bytes of a datagram with `window` entries (version 4: of `axes` axes, the
+        header's, which may differ from this layout's)."""
+        per = max(self.axes if axes is None or not self.axes else axes, 1)
+        floats = (len(self.fields) + 3 + 3 * window) * per
+        return HEADER_BYTES + 8 * floats + TAG_BYTES
+
+    def __repr__(self):
+        return f"Layout(version {self.version}, {self.axes} axes)"
+
+
+ONE_DOF = Layout(VERSION, Packet._fields)
+PACKET_LAYOUT = ONE_DOF.fields  # the payload's fields, in order
+P = ONE_DOF.P
+DH = ONE_DOF.DH  # dH, dK, dR: the increments a receiver sums over a gap
+_BODY = ONE_DOF.body
+FIXED_BYTES = ONE_DOF.size(0)  # a datagram with W = 0
+
+
+@functools.cache
+def layout_nd(axes: int) -> Layout:
+    """Version 4's layout for `axes` (1 .. N_AXES) axes: each `PacketND` field's first `axes`
+    components (its energy channels for dH ... E_sent)."""
+    from telepass.sim.nd import N_AXES
+    from telepass.sim.nd.records import PacketND
+
+    if not 1 <= axes <= N_AXES:
+        raise ValueError(f"axes: {axes}, a datagram carries 1 to {N_AXES} axes")
+    return Layout(VERSION_ND, PacketND._fields, axes)
+
+
+UDP_PAYLOAD = 1472  # bytes of a UDP datagram in one 1500-byte Ethernet frame (IPv4)
+
+
+def fitting_window(layout: Layout, window: int = DEFAULT_WINDOW) -> int:
+    """`window`, or fewer entries if its datagram would not fit in one Ethernet frame."""
+    room = (UDP_PAYLOAD - layout.size(0)) // (8 * layout.E)
+    return max(0, min(window, room))
+
+
+def narrow(row, axes: int) -> tuple:
+    """A `PacketND` row (N_AXES floats per field) as the payload of `layout_nd(axes)`."""
+    from telepass.sim.nd import N_AXES
+
+    return tuple(float(row[f * N_AXES + i]) for f in range(len(row) // N_AXES)
+                 for i in range(axes))
+
+
+def widen(payload, axes: int) -> tuple:
+    """The inverse of `narrow`: the axes a datagram does not carry are 0."""
+    from telepass.sim.nd import N_AXES
+
+    pad = (0.0,) * (N_AXES - axes)
+    return tuple(v for f in range(len(payload) // axes)
+                 for v in (*payload[f * axes:(f + 1) * axes], *pad))
 
 
 def new_key() -> bytes:
@@ -129,9 +212,9 @@ def new_nonce() -> int:
     return secrets.randbits(64) or 1
 
 
-def datagram_bytes(window: int) -> int:
-    """Size of a datagram with a window of `window` triples."""
-    return FIXED_BYTES + 24 * window
+def datagram_bytes(window: int, layout: Layout = ONE_DOF) -> int:
+    """Size of a datagram with a window of `window` entries."""
+    return layout.size(window)
 
 
 def tag(key: bytes, data) -> bytes:
@@ -151,7 +234,7 @@ class Header(NamedTuple):
     echo_ns: int
     echo_hold_ns: int
     window: int
-    reserved: int
+    axes: int  # version 4: the axes of each field; version 3: reserved, 0
 
 
 class Decoded(NamedTuple):
@@ -159,9 +242,9 @@ class Decoded(NamedTuple):
     seq: int
     tick: int
     sample: int
-    payload: tuple  # the Packet fields
-    sums: tuple  # 3 floats
-    window: np.ndarray  # (W, 3): (dH, dK, dR) of samples sample-1, ..., sample-W
+    payload: tuple  # the Packet fields (version 4: `layout_nd(axes)`'s P floats)
+    sums: tuple  # 3 floats (version 4: E, dH, dK, dR per channel)
+    window: np.ndarray  # (W, E): (dH, dK, dR) of samples sample-1, ..., sample-W
     session: int = 0
     sent_ns: int = 0
     echo_ns: int = 0
@@ -169,23 +252,24 @@ class Decoded(NamedTuple):
 
 
 def header(flags: int, seq: int, tick: int, sample: int, window: int, version: int = VERSION,
-           session: int = 0, sent_ns: int = 0, echo_ns: int = 0, echo_hold_ns: int = 0
-           ) -> bytes:
+           session: int = 0, sent_ns: int = 0, echo_ns: int = 0, echo_hold_ns: int = 0,
+           axes: int = 0) -> bytes:
     """The 48 header bytes."""
     return _HEADER.pack(MAGIC, version, flags, session, seq, tick, sample, sent_ns, echo_ns,
-                        min(max(echo_hold_ns, 0), _HOLD_MAX), window, 0)
+                        min(max(echo_hold_ns, 0), _HOLD_MAX), window, axes)
 
 
 def encode(flags: int, seq: int, tick: int, sample: int = 0, payload: tuple = (),
-           sums: tuple = (), window: bytes = b"", version: int = VERSION, *,
+           sums: tuple = (), window: bytes = b"", version: int | None = None, *,
            key: bytes = b"", session: int = 0, sent_ns: int = 0, echo_ns: int = 0,
-           echo_hold_ns: int = 0) -> bytes:
-    """One datagram, tagged with `key` (without one, no receiver accepts it); a heartbeat (no
-    PAYLOAD flag) needs no payload. `window`: the packed little-endian doubles of the triples,
-    newest first."""
-    body = _BODY.pack(*(payload + sums if flags & PAYLOAD else _ZEROS))
-    data = header(flags, seq, tick, sample, len(window) // 24, version, session, sent_ns,
-                  echo_ns, echo_hold_ns) + body + window
+           echo_hold_ns: int = 0, layout: Layout = ONE_DOF) -> bytes:
+    """One datagram of `layout`, tagged with `key` (without one, no receiver accepts it); a
+    heartbeat (no PAYLOAD flag) needs no payload. `window`: the packed little-endian doubles
+    of the entries, newest first. `version` (tests): another number in the header."""
+    body = layout.body.pack(*(payload + sums if flags & PAYLOAD else layout.zeros))
+    data = header(flags, seq, tick, sample, len(window) // (8 * layout.E),
+                  layout.version if version is None else version, session, sent_ns,
+                  echo_ns, echo_hold_ns, layout.axes) + body + window
     return data + tag(key, data)
 
 
@@ -197,35 +281,41 @@ class CodecError(ValueError):
         self.kind = kind
 
 
-def check(data: bytes, key: bytes, length: int | None = None) -> Header:
-    """The header of a datagram of `length` bytes (None: as its window says) tagged with
-    `key`, or CodecError(kind): truncated, oversized, bad_checksum (the magic),
-    wrong_version or bad_tag."""
+def check(data: bytes, key: bytes, length: int | None = None, layout: Layout = ONE_DOF
+          ) -> Header:
+    """The header of a datagram of `layout` and `length` bytes (None: as its window and axes
+    say) tagged with `key`, or CodecError(kind): truncated, oversized, bad_checksum (the
+    magic), wrong_version, bad_tag or (version 4) wrong_axes: a genuine datagram of another
+    axis count (the axes are checked after the tag: a forged one is bad_tag)."""
     if len(data) < HEADER_BYTES + TAG_BYTES:
         raise CodecError("truncated", f"{len(data)} bytes, shorter than a header and a tag")
     h = Header(*_HEADER.unpack_from(data))
-    expected = datagram_bytes(h.window) if length is None else length
+    expected = layout.size(h.window, h.axes) if length is None else length
     if len(data) != expected:
         kind = "truncated" if len(data) < expected else "oversized"
         raise CodecError(kind, f"{len(data)} bytes, the header says {expected}")
     if h.magic != MAGIC:
         raise CodecError("bad_checksum", "the magic is not b'TP'")
-    if h.version != VERSION:
-        raise CodecError("wrong_version", f"version {h.version}, this receiver reads {VERSION}")
+    if h.version != layout.version:
+        raise CodecError("wrong_version",
+                         f"version {h.version}, this receiver reads {layout.version}")
     view = memoryview(data)
     if not hmac.compare_digest(view[-TAG_BYTES:], tag(key, view[:-TAG_BYTES])):
         raise CodecError("bad_tag", "the tag does not match the key")
+    if layout.axes and h.axes != layout.axes:
+        raise CodecError("wrong_axes", f"{h.axes} axes, this receiver reads {layout.axes}")
     return h
 
 
-def decode(data: bytes, key: bytes = b"") -> Decoded:
-    """The fields of a datagram tagged with `key`, or CodecError(kind) (`check`)."""
-    h = check(data, key)
-    body = _BODY.unpack_from(data, HEADER_BYTES)
-    n = h.window
-    window = np.frombuffer(data, "<f8", 3 * n, HEADER_BYTES + _BODY.size).reshape(n, 3)
-    return Decoded(h.flags, h.seq, h.tick, h.sample, body[:P], body[P:], window, h.session,
-                   h.sent_ns, h.echo_ns, h.echo_hold_ns)
+def decode(data: bytes, key: bytes = b"", layout: Layout = ONE_DOF) -> Decoded:
+    """The fields of a datagram of `layout` tagged with `key`, or CodecError(kind)
+    (`check`)."""
+    h = check(data, key, layout=layout)
+    body = layout.body.unpack_from(data, HEADER_BYTES)
+    n, e = h.window, layout.E
+    window = np.frombuffer(data, "<f8", e * n, HEADER_BYTES + layout.body.size).reshape(n, e)
+    return Decoded(h.flags, h.seq, h.tick, h.sample, body[:layout.P], body[layout.P:], window,
+                   h.session, h.sent_ns, h.echo_ns, h.echo_hold_ns)
 
 
 @dataclass(frozen=True)
@@ -274,9 +364,10 @@ def decode_hello(data: bytes, key: bytes) -> Hello:
                  h.echo_hold_ns, echo_session, start_ns, info if isinstance(info, dict) else {})
 
 
-def _no_energy(row: tuple) -> tuple:
+def _no_energy(row: tuple, layout: Layout = ONE_DOF) -> tuple:
     """A packet's readings with zero energy increments (nothing new arrived)."""
-    return row[:DH] + (0.0, 0.0, 0.0) + row[DH + 3:]
+    i, e = layout.DH, layout.E
+    return row[:i] + (0.0,) * e + row[i + e:]
 
 
 class Receiver:
@@ -287,16 +378,20 @@ class Receiver:
     `key`: the key; `from_master`: whether the other site is the master; `reach`: the
     largest delay of the channel [samples]; `lead`: how far the other site's clock may be
     ahead or behind [samples]. Together they bound the ticks and samples accepted. `session`:
-    the other site's session nonce (`hello`; 0 in the step API). The replay window remembers
+    the other site's session nonce (`hello`; 0 in the step API); `layout`: the datagrams'
+    (version 3, 1-DOF, or `layout_nd(axes)`: others are wrong_version or wrong_axes). The
+    replay window remembers
     at least 2 (reach + 2 lead) sequence numbers: a sender sends at most about two datagrams
     per tick (a packet, or a heartbeat, and the ones a channel bunches), and a genuine one is
     at most reach + 2 lead ticks older than the newest.
     """
 
     def __init__(self, initial: tuple, key: bytes, from_master: bool = True, reach: int = 0,
-                 lead: int = 1000, session: int = 0, clock=time.monotonic_ns):
+                 lead: int = 1000, session: int = 0, clock=time.monotonic_ns,
+                 layout: Layout = ONE_DOF):
         if not isinstance(key, bytes | bytearray) or not key:
             raise ValueError("key: the session key must be non-empty bytes")
+        self.layout = layout
         self.initial = initial  # held before the first arrives (`telepass.sim.sites.at_rest`)
         self.key = bytes(key)
         self.from_master = from_master
@@ -319,7 +414,7 @@ class Receiver:
                              dtype=np.int64)
         self._top_seq = -1
         self._held_row: tuple = ()
-        self._held_sums: tuple = (0.0, 0.0, 0.0)
+        self._held_sums: tuple = (0.0,) * layout.E
         self._pending: dict[int, Decoded] = {}  # sample -> Decoded, newer than held
         self._order: list[int] = []  # the keys of _pending, sorted
         self._widest = 0  # the longest window pending
@@ -355,7 +450,7 @@ class Receiver:
             self.hellos += 1
             return None
         try:
-            d = decode(data, self.key)
+            d = decode(data, self.key, self.layout)
         except CodecError as exc:
             self.reject(exc.kind)
             return None
@@ -419,7 +514,7 @@ class Receiver:
         if not used:
             if self.held_sample < 0:
                 return self.initial
-            return _no_energy(self._held_row)
+            return _no_energy(self._held_row, self.layout)
         index = order[used - 1]
         d = self._pending[index]
         row = d.payload
@@ -427,19 +522,18 @@ class Receiver:
         if index == previous + 1:
             packet = row
         else:
-            dH = dK = dR = 0.0
-            triples = self._increments(previous + 1, index)
-            if triples is not None:
-                for t in triples:
-                    dH += t[0]
-                    dK += t[1]
-                    dR += t[2]
+            i, e = self.layout.DH, self.layout.E
+            entries = self._increments(previous + 1, index)
+            if entries is not None:
+                summed = [0.0] * e  # each component from 0, in sample order (`loop._held`)
+                for t in entries:
+                    for j in range(e):
+                        summed[j] += t[j]
             else:
                 self.approximated += 1
                 before = self._held_sums
-                dH, dK, dR = (d.sums[0] - before[0], d.sums[1] - before[1],
-                              d.sums[2] - before[2])
-            packet = row[:DH] + (dH, dK, dR) + row[DH + 3:]
+                summed = [d.sums[j] - before[j] for j in range(e)]
+            packet = row[:i] + tuple(summed) + row[i + e:]
         self.held_sample, self._held_row, self._held_sums = index, row, d.sums
         for j in order[:used]:
             del self._pending[j]
@@ -447,15 +541,15 @@ class Receiver:
         return packet
 
     def _increments(self, first: int, last: int) -> list | None:
-        """(dH, dK, dR) of samples first .. last from the pending datagrams, or None when one
-        of them is in none (a gap longer than the windows). Each sample looks at most at the
-        pending packets of the next `_widest` samples."""
+        """(dH, dK, dR) (each per channel) of samples first .. last from the pending datagrams,
+        or None when one of them is in none (a gap longer than the windows). Each sample looks
+        at most at the pending packets of the next `_widest` samples."""
         found = []
         pending, order = self._pending, self._order
         for j in range(first, last + 1):
             d = pending.get(j)
             if d is not None:
-                found.append(d.payload[DH:DH + 3])
+                found.append(d.payload[self.layout.DH:self.layout.DH + self.layout.E])
                 continue
             for i in range(bisect_left(order, j + 1), len(order)):
                 sample = order[i]
@@ -482,8 +576,9 @@ class Sender:
 
     def __init__(self, key: bytes, window: int = DEFAULT_WINDOW, from_master: bool = True,
                  history: int = 65_536, session: int = 0, echo_from: Receiver | None = None,
-                 clock=time.monotonic_ns):
+                 clock=time.monotonic_ns, layout: Layout = ONE_DOF):
         self.key = bytes(key)
+        self.layout = layout
         self.window = window
         self.from_master = from_master
         self.history = max(history, window + 1)
@@ -492,8 +587,8 @@ class Sender:
         self.clock = clock
         self.seq = 0
         self.samples = 0
-        self._payloads = np.zeros((self.history, P))
-        self._sums = np.zeros((self.history, 3))
+        self._payloads = np.zeros((self.history, layout.P))
+        self._sums = np.zeros((self.history, layout.E))
 
     def record(self, sample: int, payload: tuple) -> None:
         """Book this site's packet of `sample` (samples come in order, 0, 1, 2, ...)."""
@@ -501,11 +596,15 @@ class Sender:
             raise ValueError(f"sample {sample} out of order (expected {self.samples})")
         i = sample % self.history
         self._payloads[i] = payload
-        before = self._sums[(sample - 1) % self.history] if sample else (0.0, 0.0, 0.0)
         s = self._sums[i]
-        s[0] = before[0] + payload[DH]  # in order, as the offline receiver adds them
-        s[1] = before[1] + payload[DH + 1]
-        s[2] = before[2] + payload[DH + 2]
+        d = self.layout.DH
+        if sample:  # in order, as the offline receiver adds them
+            before = self._sums[(sample - 1) % self.history]
+            for j in range(self.layout.E):
+                s[j] = before[j] + payload[d + j]
+        else:
+            for j in range(self.layout.E):
+                s[j] = 0.0 + payload[d + j]
         self.samples += 1
 
     def payload(self, sample: int) -> tuple:
@@ -523,16 +622,18 @@ class Sender:
         """The datagram of packet `sample` (None: a heartbeat), sent at `tick`."""
         flags = (LAST_OF_TICK if last else 0) | (FROM_MASTER if self.from_master else 0)
         seq, self.seq = self.seq, self.seq + 1
+        layout = self.layout
         if sample is None:
-            return encode(flags, seq, tick, **self._stamps())
+            return encode(flags, seq, tick, layout=layout, **self._stamps())
         payload = self.payload(sample)
+        DH, E = layout.DH, layout.E  # noqa: N806 - the increments' columns
         lo, hi = max(sample - self.window, 0) % self.history, sample % self.history
         if lo <= hi:  # contiguous in the ring
-            rows = self._payloads[lo:hi, DH:DH + 3][::-1]
+            rows = self._payloads[lo:hi, DH:DH + E][::-1]
         else:
             rows = self._payloads[np.arange(sample - 1, sample - self.window - 1, -1)
-                                  % self.history, DH:DH + 3]
+                                  % self.history, DH:DH + E]
         window = rows.astype("<f8", copy=False).tobytes()
         return encode(flags | PAYLOAD, seq, tick, sample, payload,
                       tuple(self._sums[sample % self.history].tolist()), window,
-                      **self._stamps())
+                      layout=layout, **self._stamps())
