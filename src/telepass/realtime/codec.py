@@ -33,9 +33,10 @@ field by field (q_x q_y q_z v_x ... for n = 3; for dH ... E_sent: energy channel
 window entries is a sample's dH, dK, dR per channel (3 n doubles): 48 + 8 (12 n + 3 n W) + 16
 bytes (3 axes: 352 + 72 W). An Ethernet frame carries 1472 bytes of UDP payload
 (1500-byte MTU), beyond which IP fragments the datagram and a lost fragment loses it, so an
-n-axis site's window is at most `fitting_window` (15 entries for 3 axes, 25 for 2). A receiver of n axes refuses a datagram of another version
-(wrong_version) and, after its tag, one of another axis count (wrong_axes: a genuine peer of
-another dof); every other check below holds as for version 3. The hello stays version 3's.
+n-axis site's window is at most `fitting_window` (15 entries for 3 axes, 25 for 2). A
+receiver of n axes refuses a datagram of another version (wrong_version) and, after its tag,
+one of another axis count (wrong_axes: a genuine peer of another dof); every other check
+below holds as for version 3. The hello stays version 3's.
 
 A hello (flag HELLO; `telepass.realtime.hello`) has the same header (window 0), then
 
@@ -73,7 +74,8 @@ W samples before it. For a longer gap it uses the difference of the accumulated 
 rounding) and counts it (`Receiver.approximated`).
 
 The receiver rejects, and counts (`Receiver.counters()`, timing.json), a datagram that:
-wrong_axes: (version 4) carries another number of axes than the receiver's; wrong_address: came from another address than the peer's (counted by the site's loop);
+wrong_axes: (version 4) carries another number of axes than the receiver's;
+wrong_address: came from another address than the peer's (counted by the site's loop);
 truncated: is shorter than its header says; oversized: is longer; bad_checksum: its magic is
 not b"TP"; wrong_version; bad_tag: not made with the key (forged, corrupted, another key);
 wrong_direction: a master's datagram at the master, or a slave's at the slave (reflected);
@@ -364,7 +366,7 @@ def decode_hello(data: bytes, key: bytes) -> Hello:
                  h.echo_hold_ns, echo_session, start_ns, info if isinstance(info, dict) else {})
 
 
-def _no_energy(row: tuple, layout: Layout = ONE_DOF) -> tuple:
+def no_energy(row: tuple, layout: Layout = ONE_DOF) -> tuple:
     """A packet's readings with zero energy increments (nothing new arrived)."""
     i, e = layout.DH, layout.E
     return row[:i] + (0.0,) * e + row[i + e:]
@@ -514,7 +516,7 @@ class Receiver:
         if not used:
             if self.held_sample < 0:
                 return self.initial
-            return _no_energy(self._held_row, self.layout)
+            return no_energy(self._held_row, self.layout)
         index = order[used - 1]
         d = self._pending[index]
         row = d.payload

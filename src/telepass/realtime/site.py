@@ -35,7 +35,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from telepass.realtime.codec import DEFAULT_WINDOW, Receiver, Sender, new_key
+from telepass.realtime.codec import DEFAULT_WINDOW, Receiver, Sender, new_key, no_energy
 from telepass.realtime.devices import Measurement
 from telepass.realtime.step import PACKET_FIELDS, command_into, sense_into, state_of, state_row
 from telepass.sim.sites import (
@@ -139,17 +139,22 @@ class Site:
         self.receiver = Receiver(tuple(float(v) for v in at_rest(other_q0_measured)), self.key,
                                  from_master=not self.master, reach=reach,
                                  lead=math.ceil(LEAD_S * rate))
-        self.sender.echo_from = self.receiver  # each datagram echoes the newest one received
         self._rest = tuple(float(v) for v in at_rest(q0_measured))
-        self.events = Events()
-        self.k = 0  # the current sample
         self._meas = np.zeros(4)
         self._own = np.zeros(PACKET_FIELDS)
         self._other = np.zeros(PACKET_FIELDS)
         self._out = np.zeros(3)
+        self._start(rate)
+
+    def _start(self, rate: float) -> None:
+        """The sample counter, the order checks and the safety layer, at sample 0."""
+        self.sender.echo_from = self.receiver  # each datagram echoes the newest one received
+        self.events = Events()
+        self.k = 0  # the current sample
         self._refused = False
         self._last_new = 0  # sample at which a new packet of the other site was last held
         self._sensed = False  # sense came for sample k, command not yet
+        limits = self.limits
         self._watchdog = (None if limits.watchdog is None or math.isinf(limits.watchdog)
                           else max(1, math.ceil(limits.watchdog * rate)))
 
@@ -184,21 +189,30 @@ class Site:
         if self._sensed:
             raise StepOrderError(f"sense called twice for sample {self.k}: command first")
         self._sensed = True
-        p = self.params
-        if not (math.isfinite(m.q) and math.isfinite(m.F) and math.isfinite(m.noise)
-                and (math.isfinite(m.v) or not p.velocity_measured)):
+        if not self._sensed_into(m):
             self._refused = True
             self.events.add("non-finite", self.k)
             k = self.k  # the other site gets a hold: the last readings, no energy
             last = self.sender.payload(k - 1) if k else self._rest
-            self.sender.record(k, last[:3] + (0.0, 0.0, 0.0) + last[6:])
+            self.sender.record(k, no_energy(last, self.sender.layout))
             return None
         self._refused = False
+        self.sender.record(self.k, self._sent())
+        return self.sender.datagram(self.k, self.k) if send else None
+
+    def _sensed_into(self, m: Measurement) -> bool:
+        """Phase 1 into `_own`, or False (nothing done) when `m` is not finite."""
+        if not (math.isfinite(m.q) and math.isfinite(m.F) and math.isfinite(m.noise)
+                and (math.isfinite(m.v) or not self.params.velocity_measured)):
+            return False
         meas = self._meas
         meas[0], meas[1], meas[2], meas[3] = m.q, m.v if math.isfinite(m.v) else 0.0, m.F, m.noise
         sense_into(self._row, self._state, meas, self._own)
-        self.sender.record(self.k, self.packet)
-        return self.sender.datagram(self.k, self.k) if send else None
+        return True
+
+    def _sent(self) -> tuple:
+        """This sample's packet as the sender carries it."""
+        return self.packet
 
     def receive(self, data: bytes) -> None:
         """A datagram from the other site (checked; bad ones are counted and dropped)."""
@@ -217,25 +231,46 @@ class Site:
         held = self.receiver.held_sample
         if held != held_before:
             self._last_new = k
+        zero = self.ZERO
         if self._refused:  # no measurement this sample: the state stays, the force is zero
-            return Command(0.0, math.nan, math.nan, math.nan, held, "non-finite")
-        self._other[:] = other
-        command_into(self._row, self._state, self._own, self._other, self._out)
-        F, F_pas, F_held = self._out.tolist()
+            return Command(zero, math.nan, math.nan, math.nan, held, "non-finite")
+        F, F_pas, F_held = self._commanded(other)
         force, safe = F_held, ""
         lim = self.limits
         if self._watchdog is not None and k - self._last_new > self._watchdog:
-            force, safe = 0.0, "watchdog"
-        elif abs(self._own[1]) > lim.max_velocity:
-            force, safe = 0.0, "velocity"
-        elif not math.isfinite(force):
-            force, safe = 0.0, "non-finite"
+            force, safe = zero, "watchdog"
+        elif self._speed() > lim.max_velocity:
+            force, safe = zero, "velocity"
+        elif not self._finite(force):
+            force, safe = zero, "non-finite"
         if safe:
             self.events.add(safe, k)
-        elif abs(force) > lim.max_force:
-            force = math.copysign(lim.max_force, force)
-            self.events.add("force_limited", k)
+        else:
+            force = self._bounded(force, k)
         return Command(force, F, F_pas, F_held, held, safe)
+
+    ZERO = 0.0  # the force of a site that holds none
+
+    def _commanded(self, other: tuple) -> tuple:
+        """Phase 2 on the packet held of the other: (F, F_pas, F_held)."""
+        self._other[:] = other
+        command_into(self._row, self._state, self._own, self._other, self._out)
+        return tuple(self._out.tolist())
+
+    def _speed(self) -> float:
+        """|v| of this sample's velocity estimate [m/s]."""
+        return abs(self._own[1])
+
+    @staticmethod
+    def _finite(force) -> bool:
+        return math.isfinite(force)
+
+    def _bounded(self, force, k: int):
+        """`force` within `limits.max_force` (counted when it acts)."""
+        if abs(force) > self.limits.max_force:
+            force = math.copysign(self.limits.max_force, force)
+            self.events.add("force_limited", k)
+        return force
 
     def step(self, m: Measurement, arrived: list[bytes] = ()) -> tuple[Command, bytes | None]:
         """sense, receive `arrived`, command in one call (the other site's packet of this
