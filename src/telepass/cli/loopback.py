@@ -94,14 +94,20 @@ def loopback_command(
         if not peer_timeout > 0:
             raise ScenarioError("--peer-timeout", None, f"must be positive (got {peer_timeout})")
         sc = load_scenario(scenario, set_ or [])
-        require_time_domain(sc)
-        require_paper_wall_only(sc, "realtime")  # here, not by a site process after the start
+        require_time_domain(sc, n_dof=True)  # dof > 1: the n-DOF sites and devices
+        if sc.dof == 1:  # the n-DOF plant has every wall; here, not in a site process
+            require_paper_wall_only(sc, "realtime")
         sc, notes = with_duration(sc, duration)
         resolve(sc.tdpc, tdpc)  # refuses an unknown preset
-        from telepass.sim.simulate import run_substeps, site_inputs
+        if sc.dof == 1:
+            from telepass.sim.simulate import run_substeps, site_inputs
 
-        site_inputs(sc, resolve(sc.tdpc, tdpc))  # refuses a scenario the sites cannot run
-        run_substeps(sc)
+            site_inputs(sc, resolve(sc.tdpc, tdpc))  # refuses what the sites cannot run
+            run_substeps(sc)
+        else:
+            from telepass.sim.nd.build import site_inputs_nd
+
+            site_inputs_nd(sc, resolve(sc.tdpc, tdpc))
         directory = out or default_out(f"loopback-{sc.name}")
         names = ["timing.json", "timeseries.csv",
                  *(f"figure-{kind}.{ext}" for kind in ("lateness", "run") for ext in formats)]

@@ -29,6 +29,7 @@ from telepass.realtime.codec import (
     Receiver,
     decode_hello,
     encode_hello,
+    layout_nd,
 )
 
 RESEND_S = 0.02  # s between hellos
@@ -56,7 +57,11 @@ def fingerprint(scenario, tdpc: str | None = None) -> dict[str, str]:
 
     doc = document(scenario)
     options = resolve(scenario.tdpc, tdpc)
-    info = {"telepass": __version__, "packet": ",".join(PACKET_LAYOUT),
+    packet = ",".join(PACKET_LAYOUT)
+    if scenario.dof > 1:  # version 4 datagrams of dof axes (`codec.layout_nd`)
+        layout = layout_nd(scenario.dof)
+        packet = f"version {layout.version}, {layout.axes} axes: {','.join(layout.fields)}"
+    info = {"telepass": __version__, "packet": packet,
             "controller": f"{scenario.controller.type} {_digest(doc['controller'])}",
             "preset": f"{options.label} {_digest(repr(options))}"}
     for name, value in doc.items():

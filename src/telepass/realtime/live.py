@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from telepass.realtime.codec import DEFAULT_WINDOW, datagram_bytes, new_nonce
+from telepass.realtime.codec import DEFAULT_WINDOW, new_nonce
 from telepass.realtime.devices import SimulatedDevice, monotonic_ns
 from telepass.realtime.site import Limits, Site
 
@@ -180,9 +180,10 @@ def run_site(scenario, master: bool, peer: tuple[str, int], key: bytes, device=N
     period = round(1e9 / float(scenario.sample_rate))
     watchdog = settings.watchdog if settings.watchdog is not None else default_watchdog(
         scenario, master)
-    site = Site.from_scenario(scenario, master, settings.tdpc, Limits(watchdog=watchdog),
-                              settings.window, key)
-    device = device if device is not None else SimulatedDevice.from_scenario(scenario, master)
+    site_class, device_class = _classes(scenario)
+    site = site_class.from_scenario(scenario, master, settings.tdpc, Limits(watchdog=watchdog),
+                                    settings.window, key)
+    device = device if device is not None else device_class.from_scenario(scenario, master)
     arrival = _arrival_table(scenario, master)
     own = sock is None
     sock = open_socket(bind) if own else sock
@@ -190,11 +191,11 @@ def run_site(scenario, master: bool, peer: tuple[str, int], key: bytes, device=N
     opened = False
     try:
         # warm up the compiled functions on copies (not the run's site and device)
-        warm = Site.from_scenario(scenario, master, settings.tdpc)
-        warm_dev = SimulatedDevice.from_scenario(scenario, master=master)
+        warm = site_class.from_scenario(scenario, master, settings.tdpc)
+        warm_dev = device_class.from_scenario(scenario, master=master)
         warm.sense(warm_dev.read())
         warm.command()
-        warm_dev.write(0.0)
+        warm_dev.write(warm.ZERO)
         warm_dev.advance()
         rt, rt_note = (realtime_scheduling(0 if master else 1 if (os.cpu_count() or 1) > 1
                                            else 0)
@@ -220,7 +221,7 @@ def run_site(scenario, master: bool, peer: tuple[str, int], key: bytes, device=N
                        master, stop)
     finally:
         if opened:
-            _safe_close(device)
+            _safe_close(device, site.ZERO)
         if own:
             sock.close()
     events = site.events
@@ -242,9 +243,20 @@ def run_site(scenario, master: bool, peer: tuple[str, int], key: bytes, device=N
     return record
 
 
-def _safe_close(device) -> None:
-    """Zero force, then close: each step tried whatever the other did."""
-    for call in (lambda: device.write(0.0), getattr(device, "close", None)):
+def _classes(scenario) -> tuple[type, type]:
+    """(site, simulated device) of the scenario's dof (dof > 1: `telepass.realtime.site_nd`)."""
+    if scenario.dof == 1:
+        return Site, SimulatedDevice
+    from telepass.realtime.devices_nd import SimulatedDeviceND
+    from telepass.realtime.site_nd import SiteND
+
+    return SiteND, SimulatedDeviceND
+
+
+def _safe_close(device, zero=0.0) -> None:
+    """Zero force (`zero`: 0.0, or a vector of zeros), then close: each step tried whatever
+    the other did."""
+    for call in (lambda: device.write(zero), getattr(device, "close", None)):
         if call is not None:
             try:
                 call()
@@ -260,18 +272,24 @@ def _finite(m) -> bool:
     return all(math.isfinite(x) for x in (m.q, m.F, m.noise)) and not math.isinf(m.v)
 
 
+def _finite_nd(m) -> bool:
+    return all(map(math.isfinite, (*m.q, *m.F, *m.noise))) and not any(map(math.isinf, m.v))
+
+
 def _loop(site, device, sock, peer, arrival, n, period, t0, settings, master, stop) -> dict:
     role = "master" if master else "slave"
     late = np.zeros(n, dtype=np.int64)
     busy = np.zeros(n, dtype=np.int64)  # ns from the deadline to the force written
     held = np.full(n, -1, dtype=np.int64)
     exchange_late = np.zeros(n, dtype=bool)
-    F = np.zeros(n)
-    F_pas = np.zeros(n)
-    force = np.zeros(n)
-    q = np.zeros(n)
-    v = np.zeros(n)
-    F_port = np.zeros(n)
+    each = (n, *np.shape(site.ZERO))  # per sample, a number or (n-DOF) a 3-vector
+    finite = _finite if each == (n,) else _finite_nd
+    F = np.zeros(each)
+    F_pas = np.zeros(each)
+    force = np.zeros(each)
+    q = np.zeros(each)
+    v = np.zeros(each)
+    F_port = np.zeros(each)
     sent_tick = np.full(n, -1, dtype=np.int64)  # tick at which packet i was sent, -1: never
     sent_ns = np.zeros(n, dtype=np.int64)  # when its send returned
     due: dict[int, list[int]] = {}
@@ -308,7 +326,7 @@ def _loop(site, device, sock, peer, arrival, n, period, t0, settings, master, st
             trip = _device_line(role, f"read took {took / 1e9:.3g} s (limit "
                                       f"{settings.device_timeout:g} s)", k)
             break
-        if not _finite(m):
+        if not finite(m):
             trip = _device_line(role, f"returned a non-finite reading {tuple(m)}", k)
             break
         q[k], v[k], F_port[k] = m.q, m.v, m.F
@@ -392,7 +410,7 @@ def _loop(site, device, sock, peer, arrival, n, period, t0, settings, master, st
             "dropped_by_channel": dropped,
             "socket_errors": {"send": send_errors, "receive": recv_errors},
             "interrupted": interrupted, "trip": trip, "peer_lost": peer_lost,
-            "datagram_bytes": datagram_bytes(settings.window)}
+            "datagram_bytes": site.sender.layout.size(site.sender.window)}
 
 
 def percentile(values: np.ndarray, q: float) -> float:

@@ -37,7 +37,7 @@ from multiprocessing.connection import wait
 
 import numpy as np
 
-from telepass.realtime.codec import REJECTIONS, datagram_bytes, new_key
+from telepass.realtime.codec import REJECTIONS, new_key
 from telepass.realtime.live import (
     Settings,
     SiteError,
@@ -240,6 +240,24 @@ def _direction(sender: dict, receiver: dict) -> dict:
             "rejected": int(sum(receiver["receiver"][k] for k in REJECTIONS if k != "stale"))}
 
 
+def _per_axis(scenario, series: dict) -> dict:
+    """An n-DOF run's vector series (samples, 3) as columns: each along the paper wall's
+    normal under its own name (n . q, as `telepass.sim.signals_nd` reports it: what the
+    figures draw), then per axis (q_m_x, ...)."""
+    from telepass.analysis.axes import wall_normal
+    from telepass.sim.signals_nd import axis_name
+
+    normal = wall_normal(scenario)
+    out, axes = {}, {}
+    for name, values in series.items():
+        if values.ndim == 2:
+            out[name] = values[:, :scenario.dof] @ normal
+            axes.update({axis_name(name, i): values[:, i] for i in range(scenario.dof)})
+        else:
+            out[name] = values
+    return {**out, **axes}
+
+
 def report(scenario, settings: Settings, run: dict) -> tuple[dict, dict[str, np.ndarray]]:
     """timing.json's content and the time series of both sites (with the replay)."""
     from telepass.realtime.rehearse import compare_replay, configured_channel
@@ -256,6 +274,8 @@ def report(scenario, settings: Settings, run: dict) -> tuple[dict, dict[str, np.
               "F_pas": m["F_pas"][:n], "F_pas_s": s["F_pas"][:n],
               "force_m": m["force"][:n], "force_s": s["force"][:n]}
     found = compare_replay(scenario, settings.tdpc, received_f, received_b, series)
+    if scenario.dof > 1:
+        series = _per_axis(scenario, series)
     series.update({f"{name}_replay": values for name, values in found.pop("replayed").items()})
     forward, backward = _direction(m, s), _direction(s, m)
     packets = {key: forward[key] + backward[key] for key in forward}
@@ -266,7 +286,7 @@ def report(scenario, settings: Settings, run: dict) -> tuple[dict, dict[str, np.
         "realtime_scheduling": bool(m["realtime"] and s["realtime"]),
         "master": site_timing(m, period), "slave": site_timing(s, period),
         "packets": {**packets, "forward": forward, "backward": backward},
-        "datagram_bytes": datagram_bytes(settings.window),
+        "datagram_bytes": m["datagram_bytes"],
         "channel": configured_channel(scenario),
         "replay": found,
     }

@@ -133,22 +133,33 @@ LIVE = ("F_m", "F_s", "F_pas", "F_pas_s")  # the forces a live run and its repla
 
 def compare_replay(scenario, tdpc: str | None, received_f: np.ndarray, received_b: np.ndarray,
                    live: dict[str, np.ndarray]) -> dict:
-    """The live forces of a run against the offline kernel over its recorded arrivals:
-    {max_abs_difference (N; inf when the replay diverged where the live run did not, nan
-    with fewer than 2 samples), samples, arrivals_as_predicted (the scenario's own channel
-    table), replayed: {name: array, nan-padded to the live length}}."""
+    """The live forces of a run against the offline kernel over its recorded arrivals (dof > 1:
+    `live`'s forces are (samples, 3) arrays, compared axis by axis):
+    {max_abs_difference (N, the largest over forces and axes; inf when the replay diverged
+    where the live run did not, nan with fewer than 2 samples), samples,
+    arrivals_as_predicted (the scenario's own channel table), replayed: {name: array,
+    nan-padded to the live length}}."""
     from telepass.sim.simulate import channel_tables
 
     n = len(received_f)
     difference = math.nan
     replayed = {}
     if n >= 2:
-        offline = replay(scenario, tdpc, received_f, received_b)
+        if scenario.dof == 1:
+            offline = replay(scenario, tdpc, received_f, received_b)
+            pairs = {name: (live[name], name) for name in LIVE}
+        else:  # each axis of each force; the rows along the wall normal too, for the figure
+            from telepass.realtime.rehearse_nd import replay_nd
+            from telepass.sim.signals_nd import axis_name
+
+            offline = replay_nd(scenario, tdpc, received_f, received_b)
+            pairs = {axis_name(name, i): (live[name][:, i], axis_name(name, i))
+                     for name in LIVE for i in range(scenario.dof)}
         k = min(n, offline["F_m"].size)
-        for name in LIVE:
+        for name in (*LIVE, *pairs):
             replayed[name] = np.concatenate([offline[name][:k], np.full(n - k, np.nan)])
-        difference = max(float(np.max(np.abs(live[name][:k] - offline[name][:k])))
-                         for name in LIVE) if k else math.nan
+        difference = max(float(np.max(np.abs(values[:k] - offline[row][:k])))
+                         for values, row in pairs.values()) if k else math.nan
         if k < n:
             difference = math.inf
     predicted_f, predicted_b = channel_tables(scenario)
