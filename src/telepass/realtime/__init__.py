@@ -15,6 +15,8 @@
   its peer, after the hello (`telepass.realtime.hello`): what `telepass site` runs.
 - `telepass.realtime.loopback`: two `run_site` processes over UDP on 127.0.0.1 at 1 kHz
   (`telepass loopback`).
+- dof = 2, 3: `site_nd` (`SiteND`, `site_pair_nd`), `step_nd`, `devices_nd` (`MeasurementND`,
+  `SimulatedDeviceND`), `rehearse_nd`; datagrams of version 4 (`codec.layout_nd`).
 """
 
 from telepass.realtime.devices import Device, HapticDeviceAdapter, Measurement, SimulatedDevice

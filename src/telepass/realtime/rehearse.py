@@ -107,25 +107,37 @@ def rehearse(scenario, tdpc: str | None = None, limits: Limits | None = None,
 def replay(scenario, tdpc: str | None, received_f: np.ndarray, received_b: np.ndarray
            ) -> dict[str, np.ndarray]:
     """The offline kernel over a recorded arrival pattern of len(received_f) samples (at most
-    the scenario's). A shorter pattern (a run stopped early) is replayed over the whole
-    scenario, holding its last packets, and cut: the kernel is causal, so its first samples
-    are those of the short run (and no stiffness segment has to be left out)."""
+    the scenario's): every row of the run by name (dof > 1: the n-DOF kernel,
+    `telepass.sim.nd.loop.run_sites_nd`, and the rows of `signals_nd.signal_names`). A shorter
+    pattern (a run stopped early) is replayed over the whole scenario, holding its last
+    packets, and cut: the kernel is causal, so its first samples are those of the short run
+    (and no stiffness segment has to be left out)."""
     from telepass.config.presets import resolve
-    from telepass.sim.loop import run_sites
-    from telepass.sim.simulate import site_inputs
 
+    options = resolve(scenario.tdpc, tdpc)
+    if scenario.dof == 1:
+        from telepass.sim.loop import run_sites
+        from telepass.sim.simulate import site_inputs
+
+        inputs, run, names = list(site_inputs(scenario, options)), run_sites, SIGNALS
+    else:
+        from telepass.sim.nd.build import site_inputs_nd
+        from telepass.sim.nd.loop import run_sites_nd
+        from telepass.sim.signals_nd import signal_names
+
+        inputs, run = list(site_inputs_nd(scenario, options)), run_sites_nd
+        names = signal_names(scenario.dof, options.energy == "per-axis")
     n, total = len(received_f), scenario.n_samples + 1
     if n > total:
         raise ValueError(f"{n} recorded samples, the scenario has {total}")
-    inputs = list(site_inputs(scenario, resolve(scenario.tdpc, tdpc)))
-    for i, received in ((9, received_f), (10, received_b)):
+    for i, received in ((9, received_f), (10, received_b)):  # both kernels' argument order
         full = np.empty(total, dtype=np.int64)
         full[:n] = received
         full[n:] = received[-1] if n else -1
         inputs[i] = full
-    out = np.zeros((len(SIGNALS), total))
-    n_valid = min(run_sites(*inputs, out), n)
-    return {name: out[i, :n_valid].copy() for i, name in enumerate(SIGNALS)}
+    out = np.zeros((len(names), total))
+    n_valid = min(run(*inputs, out), n)
+    return {name: out[i, :n_valid].copy() for i, name in enumerate(names)}
 
 
 LIVE = ("F_m", "F_s", "F_pas", "F_pas_s")  # the forces a live run and its replay must share
@@ -145,14 +157,12 @@ def compare_replay(scenario, tdpc: str | None, received_f: np.ndarray, received_
     difference = math.nan
     replayed = {}
     if n >= 2:
+        offline = replay(scenario, tdpc, received_f, received_b)
         if scenario.dof == 1:
-            offline = replay(scenario, tdpc, received_f, received_b)
             pairs = {name: (live[name], name) for name in LIVE}
         else:  # each axis of each force; the rows along the wall normal too, for the figure
-            from telepass.realtime.rehearse_nd import replay_nd
             from telepass.sim.signals_nd import axis_name
 
-            offline = replay_nd(scenario, tdpc, received_f, received_b)
             pairs = {axis_name(name, i): (live[name][:, i], axis_name(name, i))
                      for name in LIVE for i in range(scenario.dof)}
         k = min(n, offline["F_m"].size)

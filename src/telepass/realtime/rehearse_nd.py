@@ -6,9 +6,7 @@ time step API (`telepass.realtime.site_nd`, datagrams as bytes through
 (`telepass.sim.signals_nd.axis_names`: q_m_x, ..., F_pas_s_z) and the port energies the
 offline kernel reports beside them (H, W_m, W_h, W_s, W_e), equal to `telepass.simulate`'s
 bit for bit (tests/unit/nd/test_realtime_step.py).
-
-`replay_nd(scenario, tdpc, received_f, received_b)` runs the offline n-DOF kernel
-(`telepass.sim.nd.loop.run_sites_nd`) on a recorded arrival pattern, as `rehearse.replay`.
+`rehearse.replay` runs the offline n-DOF kernel on a recorded arrival pattern.
 """
 
 from __future__ import annotations
@@ -74,28 +72,3 @@ def rehearse_nd(scenario, tdpc: str | None = None, limits: Limits | None = None,
     info = {"n_valid": n_valid, "master": master.receiver.counters(),
             "slave": slave.receiver.counters()}
     return signals, info
-
-
-def replay_nd(scenario, tdpc: str | None, received_f: np.ndarray, received_b: np.ndarray
-              ) -> dict[str, np.ndarray]:
-    """The offline n-DOF kernel over a recorded arrival pattern (as `rehearse.replay`): every
-    row of `signals_nd.signal_names` by name, cut to the pattern's length."""
-    from telepass.config.presets import resolve
-    from telepass.sim.nd.build import site_inputs_nd
-    from telepass.sim.nd.loop import run_sites_nd
-    from telepass.sim.signals_nd import signal_names
-
-    options = resolve(scenario.tdpc, tdpc)
-    n, total = len(received_f), scenario.n_samples + 1
-    if n > total:
-        raise ValueError(f"{n} recorded samples, the scenario has {total}")
-    inputs = list(site_inputs_nd(scenario, options))
-    for i, received in ((9, received_f), (10, received_b)):
-        full = np.empty(total, dtype=np.int64)
-        full[:n] = received
-        full[n:] = received[-1] if n else -1
-        inputs[i] = full
-    names = signal_names(scenario.dof, options.energy == "per-axis")
-    out = np.zeros((len(names), total))
-    n_valid = min(run_sites_nd(*inputs, out), n)
-    return {name: out[i, :n_valid].copy() for i, name in enumerate(names)}
