@@ -15,7 +15,10 @@ devices; F is the force the outside applies to the device, positive along +q: th
 hand at the master (F_h), the environment at the slave (F_e; the scenarios' wall is below the
 slave, at q_w < 0: pressed into at q < q_w, it pushes back with F_e = K_e (q_w - q) > 0);
 `write(force)` drives the actuator with a force positive along +q. In free space at rest F = 0.
-(`telepass.sim.plant`: M q'' + B q' = F_actuator + F_port at each device, eq. 1.)
+(`telepass.sim.plant`: M q'' + B q' = F_actuator + F_port at each device, eq. 1.) These are
+the devices of a dof = 1 scenario, whose sites send version 3 datagrams; a dof = 2 or 3
+scenario's devices read and write vectors, each axis with these signs, in the scenario's frame
+(`telepass.realtime.devices_nd`).
 
 `SimulatedDevice` is one half of the offline plant: the master with the scenario's operator
 (spring-damper to its set-point), or the slave with its environment (walls). It calls the

@@ -94,7 +94,7 @@ def largest_delay(scenario) -> int:
 
 
 class Command(NamedTuple):
-    """What `command` decided at one sample."""
+    """What `command` decided at one sample (an n-DOF site's forces: 3-tuples, x y z)."""
 
     force: float  # N, written to the device (after the safety layer)
     F: float  # N, the controller's command before its passivity controller

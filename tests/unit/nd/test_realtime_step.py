@@ -111,3 +111,13 @@ def test_a_pair_shares_its_key_and_refuses_a_1dof_peer():
     slave.sense(MeasurementND((0.0,) * 3, (0.0,) * 3))
     slave.receive(one.sense(Measurement(0.0, 0.0, 0.0)))
     assert slave.receiver.wrong_version == 1 and slave.command().held == -1
+
+
+def test_a_further_wall_with_friction_is_the_kernel_bit_for_bit():
+    # a plane tilted in x, y and z with Coulomb and viscous friction, 1 cm before the paper
+    # wall: the simulated slave device has every wall of the n-DOF plant
+    wall = {"type": "plane", "normal": [1.0, 0.5, 0.2], "offset": -0.01, "stiffness": 2000.0,
+            "damping": 5.0, "friction_viscous": 2.0, "friction_coulomb": 0.3,
+            "friction_velocity": 1e-3}
+    _, signals, _ = _equal_to_the_kernel({**TILTED, "environment.walls": [wall]}, "extended")
+    assert np.abs(signals["F_e_z"]).max() > 0.0  # the further wall pushes along z too
