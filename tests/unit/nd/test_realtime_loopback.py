@@ -55,3 +55,55 @@ def test_the_command_runs_dof_3_and_site_stays_1dof(tmp_path):
                                "127.0.0.1:9", "--key", str(tmp_path / "none.key")])
     assert site.exit_code == 2
     assert "dof" in site.output and len(site.output.strip().splitlines()) == 1
+
+
+INJECTOR = r"""
+import os, socket, sys
+sys.path[:0] = [{src!r}]
+from telepass.realtime.codec import encode, layout_nd, new_key
+ports = [int(p) for p in sys.argv[1:]]
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+guess, lay = new_key(), layout_nd(3)
+payload = (0.5,) * 9 + (1.0,) * 9 + (400.0,) * 9
+sent = 0
+for k in range(10_000):
+    for port, flags in ((ports[0], 3), (ports[1], 7)):
+        d = [encode(flags, k, k, k, payload, (0.0,) * 9, layout=lay),
+             encode(flags, k, k, k, payload, (0.0,) * 9, key=guess, layout=lay)][k % 2]
+        for data in (d, d[:50], d + os.urandom(3000), bytes(len(d))):
+            try:
+                s.sendto(data, ("127.0.0.1", port))
+                sent += 1
+            except OSError:
+                pass
+print(sent)
+"""
+
+
+def test_a_third_process_cannot_move_the_3dof_actuators():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    # 6 s: the injector starts once both sites run, and its imports take a few seconds
+    sc = load_scenario("paper", {**TILTED, "duration": 6.0, "environment.segments.1.start": 3.0})
+    settings = Settings(tdpc="standard", realtime=False, watchdog=30.0, peer_timeout=10.0)
+    injector = []
+    src = str(Path(__file__).resolve().parents[3] / "src")
+
+    def inject(addresses):
+        injector.append(subprocess.Popen(
+            [sys.executable, "-c", INJECTOR.format(src=src), str(addresses["master"][1]),
+             str(addresses["slave"][1])], stdout=subprocess.PIPE, text=True))
+
+    run = run_loopback(sc, settings, on_ready=inject)
+    out, _ = injector[0].communicate(timeout=60)
+    assert int(out) > 50_000  # it did send
+    timing, _ = report(sc, settings, run)
+    # a forged packet held would differ from the genuine one the replay uses for that sample
+    assert timing["replay"]["max_abs_difference"] <= 1e-9
+    for role in ("master", "slave"):
+        counters = timing[role]["receiver"]
+        assert 0 < counters["wrong_address"] <= int(out) // 2, counters
+        assert all(counters[k] == 0 for k in ("bad_tag", "truncated", "oversized",
+                                              "bad_checksum", "wrong_axes")), counters
