@@ -191,6 +191,8 @@ def narrow(row, axes: int) -> tuple:
     """A `PacketND` row (N_AXES floats per field) as the payload of `layout_nd(axes)`."""
     from telepass.sim.nd import N_AXES
 
+    if axes == N_AXES:  # every component: the row itself
+        return tuple(row.tolist()) if isinstance(row, np.ndarray) else tuple(map(float, row))
     return tuple(float(row[f * N_AXES + i]) for f in range(len(row) // N_AXES)
                  for i in range(axes))
 
@@ -199,6 +201,8 @@ def widen(payload, axes: int) -> tuple:
     """The inverse of `narrow`: the axes a datagram does not carry are 0."""
     from telepass.sim.nd import N_AXES
 
+    if axes == N_AXES:
+        return tuple(payload)
     pad = (0.0,) * (N_AXES - axes)
     return tuple(v for f in range(len(payload) // axes)
                  for v in (*payload[f * axes:(f + 1) * axes], *pad))
