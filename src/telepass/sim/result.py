@@ -65,16 +65,22 @@ class Result:
         # rows of `out` (C order: each is contiguous), not copies: `out` is the run's own
         series = {name: out[i, :n_valid] for i, name in enumerate(names)}
         t = np.arange(n_valid) / scenario.sample_rate
+        if scenario.dof == 1:
+            metrics = kernel_metrics(scenario, out, n_valid, tdpc.preset)
+        else:  # the per-axis, norm and per-wall metrics too
+            from telepass.metrics.summary_nd import kernel_metrics_nd
+
+            metrics = kernel_metrics_nd(scenario, out, names, n_valid, tdpc.preset)
         return cls(scenario=scenario, tdpc=tdpc, t=t, series=series,
-                   diverged=n_valid < n_total,
-                   metrics=kernel_metrics(scenario, out, n_valid, tdpc.preset))
+                   diverged=n_valid < n_total, metrics=metrics)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """All time series by name, `t` first."""
         return {"t": self.t, **self.series}
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the time series as CSV with a header row `name [unit]`."""
+        """Write the time series as CSV with a header row `name [unit]` (dof > 1: every row,
+        the per-axis ones `q_m_x`, ... included)."""
         path = Path(path)
         arrays = self.arrays()
         with path.open("w", newline="", encoding="utf-8") as fh:
@@ -89,19 +95,31 @@ class Result:
     def to_xarray(self) -> xr.Dataset:
         """The run as an xarray Dataset: a `time` coordinate (s), one variable per signal with
         its `units`; attrs: the provenance fields, `label`, `tdpc_options` and `metrics` (the
-        RUN dict), as JSON text where a value is not a string or an integer (as `sweep.nc`)."""
+        RUN dict), as JSON text where a value is not a string or an integer (as `sweep.nc`).
+        With dof > 1 the per-axis rows are variables `q_m_axes`, ... on dims (time, axis)
+        (`telepass.io.axes_dataset`)."""
         import xarray as xr
 
         from telepass.io.provenance import header, netcdf_attrs, tdpc_options
 
         arrays = self.arrays()
         time = xr.Variable("time", arrays.pop("t"), attrs={"units": UNITS["t"]})
+        coords = {"time": time}
+        vectors = {}
+        if self.scenario.dof > 1:  # per-axis rows on an `axis` dimension
+            from telepass.io.axes_dataset import axis_coordinate, per_axis_rows, vector_variables
+
+            vectors = vector_variables(arrays, self.scenario.dof)
+            coords["axis"] = xr.Variable("axis", axis_coordinate(self.scenario.dof))
+            for name in per_axis_rows(arrays, self.scenario.dof):
+                del arrays[name]
         data = {name: xr.Variable("time", values, attrs={"units": unit(name)})
                 for name, values in arrays.items()}
+        data.update(vectors)
         attrs = {"title": f"telepass run of '{self.scenario.name}', TDPC '{self.tdpc.label}'",
                  **header(self.scenario), "label": self.tdpc.label,
                  "tdpc_options": tdpc_options(self.tdpc), "metrics": self.metrics}
-        return xr.Dataset(data, coords={"time": time}, attrs=netcdf_attrs(attrs))
+        return xr.Dataset(data, coords=coords, attrs=netcdf_attrs(attrs))
 
     def plot(self, path: str | Path | None = None, *, fig: Figure | None = None,
              ax=None) -> Figure:
