@@ -35,12 +35,14 @@ from telepass.sim.nd.plant import (
     N_STATE_ND,
     X_ND,
     PlantND,
+    WalledPlantND,
     initial_state_nd,
     plant_from_row_nd,
     port_forces_nd,
     read_state_nd,
     rk4_period_nd,
     setpoint_stage_nd,
+    walled_plant_from_row_nd,
 )
 from telepass.sim.plant import DIVERGENCE_LIMIT
 from telepass.sim.records import Vec, arrays, to_row
@@ -60,9 +62,8 @@ class MeasurementND(NamedTuple):
     noise: Vec[N_AXES] = ZERO3
 
 
-@njit(**JIT)
-def _read_nd(x, k, rate, n_sub, f, plant_arrays, sp, out):
-    plant = plant_from_row_nd(f, *plant_arrays)
+@njit(**JIT, inline="always")
+def _read_plant(x, k, rate, n_sub, plant, sp, out):
     s = read_state_nd(x)
     xd, xdotd = setpoint_stage_nd(sp, 2 * k * n_sub)
     F_h, F_e = port_forces_nd(k / rate, s.q_m, s.v_m, s.q_s, s.v_s, plant, xd, xdotd)
@@ -70,27 +71,53 @@ def _read_nd(x, k, rate, n_sub, f, plant_arrays, sp, out):
         out[i], out[3 + i] = F_h[i], F_e[i]
 
 
-@njit(**JIT)
-def _advance_nd(x, k, n_sub, rate, f, plant_arrays, sp, force, master):
-    plant = plant_from_row_nd(f, *plant_arrays)
+@njit(**JIT, inline="always")
+def _advance_plant(x, k, n_sub, rate, plant, sp, force, master):
     F = (force[0], force[1], force[2])
     Fm, Fs = (F, (0.0, 0.0, 0.0)) if master else ((0.0, 0.0, 0.0), F)
     rk4_period_nd(k, 1.0 / rate, n_sub, x, plant, sp, Fm, Fs)
 
 
+# one compiled pair per plant type (`telepass.sim.nd.plant`: a run with further walls is
+# compiled apart); the plant crosses as its row and arrays, as `devices.SimulatedDevice`'s
+@njit(**JIT)
+def _read_nd(x, k, rate, n_sub, f, plant_arrays, sp, out):
+    _read_plant(x, k, rate, n_sub, plant_from_row_nd(f, *plant_arrays), sp, out)
+
+
+@njit(**JIT)
+def _advance_nd(x, k, n_sub, rate, f, plant_arrays, sp, force, master):
+    _advance_plant(x, k, n_sub, rate, plant_from_row_nd(f, *plant_arrays), sp, force, master)
+
+
+@njit(**JIT)
+def _read_walled_nd(x, k, rate, n_sub, f, plant_arrays, sp, out):
+    _read_plant(x, k, rate, n_sub, walled_plant_from_row_nd(f, *plant_arrays), sp, out)
+
+
+@njit(**JIT)
+def _advance_walled_nd(x, k, n_sub, rate, f, plant_arrays, sp, force, master):
+    _advance_plant(x, k, n_sub, rate, walled_plant_from_row_nd(f, *plant_arrays), sp, force,
+                   master)
+
+
 class SimulatedDeviceND:
     """The master (with the operator) or the slave (with its walls) of a dof > 1 scenario."""
 
-    def __init__(self, plant: PlantND, setpoints: np.ndarray, n_sub: int, sample_rate: float,
-                 master: bool, noise: np.ndarray | None = None, clock=monotonic_ns):
+    def __init__(self, plant: PlantND | WalledPlantND, setpoints: np.ndarray, n_sub: int,
+                 sample_rate: float, master: bool, noise: np.ndarray | None = None,
+                 clock=monotonic_ns):
         self.master = master
         self.rate = float(sample_rate)
         self.n_sub = int(n_sub)
         self.sp = setpoints
         self.noise = noise  # (N_AXES, samples) of this sensor, or None
         self._f = to_row(plant)
+        kind = type(plant)
         self._arrays = tuple(np.ascontiguousarray(getattr(plant, name), dtype=float)
-                             for name in arrays(PlantND))
+                             for name in arrays(kind))
+        self._read, self._advance = ((_read_walled_nd, _advance_walled_nd)
+                                     if kind is WalledPlantND else (_read_nd, _advance_nd))
         self.x = initial_state_nd(plant)
         self._rest = self.x.copy()
         self._forces = np.zeros(6)
@@ -141,7 +168,7 @@ class SimulatedDeviceND:
         return not np.isfinite(own).all() or float(np.max(np.abs(own))) > DIVERGENCE_LIMIT
 
     def read(self) -> MeasurementND:
-        _read_nd(self.x, self.k, self.rate, self.n_sub, self._f, self._arrays, self.sp,
+        self._read(self.x, self.k, self.rate, self.n_sub, self._f, self._arrays, self.sp,
                  self._forces)
         F = self._forces[:3] if self.master else self._forces[3:]
         noise = ZERO3 if self.noise is None else tuple(self.noise[:, self.k].tolist())
@@ -151,7 +178,7 @@ class SimulatedDeviceND:
         self._force[:] = force
 
     def advance(self) -> None:
-        _advance_nd(self.x, self.k, self.n_sub, self.rate, self._f, self._arrays, self.sp,
+        self._advance(self.x, self.k, self.n_sub, self.rate, self._f, self._arrays, self.sp,
                     self._force, self.master)
         # the other half stays at rest, without work: it is not this device
         self.x[self._other] = self._rest[self._other]
