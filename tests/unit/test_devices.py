@@ -133,14 +133,15 @@ def test_the_run_reports_the_limits_it_exceeded(touch_runs):
 
 
 def test_the_time_domain_commands_refuse_more_than_one_dof(tmp_path):
-    # `run` and `telepass.simulate` run dof > 1 (`telepass.sim.nd`); the others do not yet
+    # `run`, `telepass.simulate` and `loopback` run dof > 1 (`telepass.sim.nd`,
+    # tests/unit/nd/test_realtime_loopback.py; `site` refuses it there); these do not yet
     runner = CliRunner()
     for command in (["sweep", "--grid", "controller.kp=1,2"], ["complementarity"],
-                    ["loopback"], ["identify"]):
+                    ["identify"]):
         res = runner.invoke(app, [command[0], "paper", *command[1:], "--set", "dof=2",
                                   "--out", str(tmp_path / command[0])])
         assert res.exit_code == 2, (command, res.output)
-        assert "dof: 2 axes: the time-domain kernel is 1-DOF" in res.output
+        assert "dof: 2 axes: this command runs 1-DOF scenarios" in res.output
         assert len(res.output.strip().splitlines()) == 1 and "Traceback" not in res.output
         assert not (tmp_path / command[0]).exists()
 
@@ -159,8 +160,9 @@ def test_a_sweep_over_dof_is_refused_before_any_run(tmp_path):
     res = CliRunner().invoke(app, ["sweep", "paper", "--grid", "dof=1,2", "--out",
                                    str(tmp_path / "s")])
     assert res.exit_code == 2
-    assert res.output.strip() == ("telepass: error: --grid: dof: 2 axes: the time-domain kernel "
-                                  "is 1-DOF in this version; telepass design analyses it")
+    assert res.output.strip() == ("telepass: error: --grid: dof: 2 axes: this command runs "
+                                  "1-DOF scenarios in this version; telepass run, loopback and "
+                                  "design take dof > 1")
     assert not (tmp_path / "s").exists()
 
 

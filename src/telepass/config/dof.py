@@ -25,8 +25,9 @@ def require_time_domain(scenario: Scenario, n_dof: bool = False) -> None:
     if n_dof and scenario.dof > 1:
         return
     if scenario.dof != 1:
-        raise ScenarioError(source, "dof", f"{scenario.dof} axes: the time-domain kernel is "
-                            f"1-DOF in this version; telepass design analyses it")
+        raise ScenarioError(source, "dof", f"{scenario.dof} axes: this command runs 1-DOF "
+                            f"scenarios in this version; telepass run, loopback and design "
+                            f"take dof > 1")
     kind = scenario.human.setpoint.type
     if kind not in KERNEL_SETPOINTS:
         raise ScenarioError(source, "human.setpoint.type",

@@ -292,10 +292,16 @@ def tank_desired_default(scenario: Scenario) -> float:
     rt = round_trip(scenario)
     if rt == 0.0:  # nothing to wait for (and no inf * 0 for an overflowing set-point)
         return TANK_BASE
-    speed = scenario.controller.position_scale * setpoint_speed(scenario)
+    speed = setpoint_speed(scenario)
     b_s = scenario.slave.damping
-    if scenario.dof > 1:  # b_s along the sine's direction u: u^T B_s u (default u = x)
+    if scenario.dof == 1:
+        speed *= scenario.controller.position_scale
+    else:  # b_s along the sine's direction u: u^T B_s u (default u = x), mu along u
+        from telepass.controllers.per_axis import scales_along
+
         u = getattr(scenario.human.setpoint, "direction", None) or [1.0]
+        speed *= scales_along(scenario.controller, scenario.dof,
+                              (list(u) + [0.0] * scenario.dof)[:scenario.dof])[0]
         per_axis = b_s if isinstance(b_s, list) else [b_s] * scenario.dof
         b_s = sum(ui * ui * bi for ui, bi in zip(u, per_axis, strict=False))
     return TANK_BASE + 0.5 * float(b_s) * speed * speed * rt

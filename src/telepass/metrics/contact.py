@@ -78,10 +78,26 @@ def default_press_gap(scenario: Scenario) -> float:
     (FALLBACK_GAP when the controller gives the slave no position stiffness)."""
     from telepass.controllers.gains import static_gain
 
-    stiffness = -static_gain(scenario.controller)[1, 1]  # -dF_s/dq_s
+    if scenario.dof > 1:  # per-axis or matrix gains and masses: the slowest axis's loop
+        stiffness, mass = _slowest_slave_loop(scenario)
+    else:
+        stiffness, mass = -static_gain(scenario.controller)[1, 1], scenario.slave.mass
     if stiffness <= 0.0:
         return FALLBACK_GAP
-    return GAP_PERIODS * 2.0 * math.pi * math.sqrt(scenario.slave.mass / stiffness)
+    return GAP_PERIODS * 2.0 * math.pi * math.sqrt(mass / stiffness)
+
+
+def _slowest_slave_loop(scenario: Scenario) -> tuple[float, float]:
+    """(K, M) of a dof > 1 slave's slowest position loop: the least eigenvalue of the
+    symmetric part of -dF_s/dq_s and the largest of the slave's inertia."""
+    from telepass.config.devices import device_axes
+    from telepass.controllers.gains_nd import block, gain_matrix_nd
+
+    n = scenario.dof
+    K = -block(gain_matrix_nd(scenario), 1, "q_s")[:n, :n]
+    inertia = device_axes(scenario, "slave").inertia
+    return (float(np.linalg.eigvalsh((K + K.T) / 2.0).min()),
+            float(np.linalg.eigvalsh(inertia).max()))
 
 
 class ContactParams(NamedTuple):

@@ -4,6 +4,7 @@
 components along the paper wall's normal: every run-level metric keeps its name and stays a
 number), with:
 
+- `damper_energy` on the vectors (`vector_damper_energy`);
 - `net_generated_energy` on the vectors: the plant's identity of
   `telepass.metrics.energy` with each device's kinetic energy 1/2 v^T M v (the 1-DOF rows hold
   only the normal velocity), passed to the same compiled function as a speed
@@ -73,6 +74,21 @@ def walls_dicts(scenario, series: Mapping[str, np.ndarray], n_total: int) -> lis
     return walls
 
 
+def vector_damper_energy(scenario, series: Mapping[str, np.ndarray]) -> float:
+    """The passivity controllers' work on the devices, J: sum over k of
+    -F_pas(k) . (q_m(k+1) - q_m(k)) - F_pas_s(k) . (q_s(k+1) - q_s(k)), the 1-DOF metric's
+    sum on the vectors (the rows along the normal see only the normal components: on a tilted
+    wall 9.6 mJ of a real 26.6 mJ, review of issue 24). The per-phase damper metrics of the
+    segments stay those of the rows along the normal."""
+    n = scenario.dof
+    work = [np.sum(vector(series, pas, n)[:-1] * np.diff(vector(series, q, n), axis=0), axis=1)
+            for pas, q in (("F_pas", "q_m"), ("F_pas_s", "q_s"))]
+    if len(work[0]) == 0:
+        return 0.0
+    # summed sample by sample as the 1-DOF metric is: a run along one axis gives its bits
+    return float(np.cumsum(-work[0] - work[1])[-1])
+
+
 def nd_metrics(scenario, series: Mapping[str, np.ndarray], n_total: int,
                preset: str | None = None) -> dict[str, Any]:
     """What a dof > 1 run adds to (or corrects in) the 1-DOF RUN dict: `net_generated_energy`,
@@ -81,6 +97,7 @@ def nd_metrics(scenario, series: Mapping[str, np.ndarray], n_total: int,
     generated = vector_net_generated_energy(scenario, series, preset)
     found: dict[str, Any] = {
         "net_generated_energy": generated if math.isfinite(generated) else None,
+        "damper_energy": vector_damper_energy(scenario, series),
         "axes": axis_metrics(scenario, series), "norm": norm_metrics(scenario, series)}
     if scenario.environment.walls:
         found["walls"] = walls_dicts(scenario, series, n_total)

@@ -110,6 +110,11 @@ def _site_loop(scenario, master: bool, settings: Settings, conn) -> dict:
         sock.close()
 
 
+# s both sites may take to start on fresh sources: each compiles its step first (a 3-DOF
+# site's took over 130 s on this 2-core machine under load, review of issue 24)
+COMPILE_ALLOWANCE = 600.0
+
+
 def run_loopback(scenario, settings: Settings | None = None, on_ready=None) -> dict:
     """Run both processes over the whole scenario; {"master": record, "slave": record,
     "interrupted": bool}. Raises LoopbackError when a process fails or goes silent.
@@ -118,7 +123,7 @@ def run_loopback(scenario, settings: Settings | None = None, on_ready=None) -> d
     SIGTERM is taken as Ctrl-C while this runs (in the main thread)."""
     settings = settings or Settings()
     if settings.hello_timeout == Settings.hello_timeout:  # both compile first: allow for it
-        settings = replace(settings, hello_timeout=120.0)
+        settings = replace(settings, hello_timeout=COMPILE_ALLOWANCE)
     ctx = mp.get_context("spawn")
     conns, procs = {}, {}
     for role in ("master", "slave"):

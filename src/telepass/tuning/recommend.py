@@ -129,7 +129,9 @@ def _toml_key(key: str) -> str:
 def _tables(data: dict[str, Any], prefix: str, lines: list[str]) -> None:
     """`data`'s values, then its sub-tables as [prefix.name] sections."""
     for key, value in data.items():
-        if not isinstance(value, dict):
+        # None: an optional key left unset (a device `model` fills some fields after
+        # validation, which model_dump's exclude_none does not see)
+        if value is not None and not isinstance(value, dict):
             lines.append(f"{_toml_key(key)} = {_toml_value(value)}")
     for key, value in data.items():
         if isinstance(value, dict) and value:

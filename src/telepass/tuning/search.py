@@ -30,6 +30,29 @@ from telepass.tuning.records import CRITERIA, OBJECTIVES, TuneResult
 from telepass.tuning.refine import BISECTIONS, REFINED_POINTS
 
 
+# the keys that may be per-axis lists or matrices when dof > 1 (`telepass.controllers.gains_nd`,
+# `telepass.config.devices`); the search's stacked criteria take numbers
+PER_AXIS_KEYS = ("controller.kp", "controller.kv", "controller.position_scale",
+                 "controller.force_scale", "master.mass", "master.damping", "slave.mass",
+                 "slave.damping", "master.inertia", "slave.inertia")
+
+
+def check_scalar_chain(scenario: Scenario) -> None:
+    """Refuse, naming the key, a dof > 1 chain with per-axis values: the search judges the
+    chain along the wall's normal with numbers (`telepass design` takes per-axis values)."""
+    if scenario.dof == 1:
+        return
+    data = scenario.model_dump()
+    for key in PER_AXIS_KEYS:
+        site, field = key.split(".")
+        value = data[site].get(field)
+        if isinstance(value, list):
+            raise ScenarioError(f"scenario '{scenario.name}'", key,
+                                f"per-axis values ({value}): telepass tune searches a dof > 1 "
+                                "chain with one number per key in this version; telepass "
+                                "design answers for it along the wall's normal")
+
+
 def check_names(option: str, names: Sequence[str], allowed: Sequence[str], what: str,
                 most: int | None = None) -> None:
     """Refuse (ScenarioError on `option`) a name not `allowed`, one given twice, or (with
@@ -66,6 +89,7 @@ def search(scenario: Scenario, vary: dict[str, list[Any]], requires: Sequence[st
     check_model(model)
     check_names("--require", requires, CRITERIA, "criterion")
     check_names("--objective", objectives, tuple(OBJECTIVES), "objective", most=2)
+    check_scalar_chain(scenario)
     ke = design_stiffness(scenario, ke_max)
     check_analysable(scenario, model)
     check_vary(scenario, vary)

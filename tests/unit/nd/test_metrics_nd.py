@@ -148,3 +148,43 @@ def test_a_rotating_position_scale_along_the_normal():
     along = setpoint_along_normal(sc, 1001)
     x_d = trajectory(sc.human.setpoint, np.arange(1001) / 1000.0, 2)[0][:, 0]
     assert np.allclose(along, x_d, rtol=0, atol=1e-15) and abs(along).max() > 0.3
+
+
+def test_press_gap_of_per_axis_gains_and_masses():
+    """`default_press_gap` on dof > 1 takes the slowest slave loop (review: per-axis kp, mass
+    and a rotated position scale crashed the metrics). Hand values: GAP_PERIODS 2 pi
+    sqrt(M / K) with K the least axis stiffness 3000 N/m, M the largest mass 0.7 kg."""
+    import math
+
+    from telepass.config.loading import load_scenario
+    from telepass.metrics.contact import GAP_PERIODS, default_press_gap
+
+    one = load_scenario("paper")
+    assert default_press_gap(load_scenario("paper", ["dof=3"])) == default_press_gap(one)
+    sc = load_scenario("paper", ["dof=2", "controller.kp=[4000.0, 3000.0]",
+                                 "slave.mass=[0.61, 0.7]"])
+    assert math.isclose(default_press_gap(sc),
+                        GAP_PERIODS * 2.0 * math.pi * math.sqrt(0.7 / 3000.0), rel_tol=1e-12)
+    turned = load_scenario("paper", ["dof=2",
+                                     "controller.position_scale=[[0.6495,-0.375],[0.375,0.6495]]"])
+    assert default_press_gap(turned) > 0.0
+
+
+def test_damper_energy_is_the_work_on_the_vectors():
+    """On a run tilted off the axes the damper's work is F_pas . dq_m summed, not the
+    product of the components along the normal (hand check: the same sum from the rows)."""
+    import numpy as np
+
+    import telepass
+
+    sc = telepass.load_scenario("paper", {"dof": 2, "duration": 6.0,
+                                          "environment.wall_normal": [0.6, 0.8],
+                                          "human.setpoint.direction": [0.8, -0.6]})
+    r = telepass.simulate(sc, tdpc="standard")
+    F = np.stack([r.series["F_pas_x"], r.series["F_pas_y"]], axis=1)
+    q = np.stack([r.series["q_m_x"], r.series["q_m_y"]], axis=1)
+    by_hand = -sum(float(F[k] @ (q[k + 1] - q[k])) for k in range(len(q) - 1))
+    assert r.metrics["damper_energy"] > 0.0
+    assert abs(r.metrics["damper_energy"] - by_hand) <= 1e-12 * abs(by_hand)
+    along = -float(np.sum(r.series["F_pas"][:-1] * np.diff(r.series["q_m"])))
+    assert abs(along - by_hand) > 0.1 * abs(by_hand)  # the normal rows alone miss most of it

@@ -142,3 +142,29 @@ def test_the_api_verifies_as_the_command_does(tmp_path):
     assert result.exit_code == 0, result.output
     (cli,) = json.loads((tmp_path / "tune.json").read_text())["verified"]
     assert cli == only.to_dict()
+
+
+def test_recommended_toml_of_a_device_model_loads(tmp_path):
+    """A device `model` leaves some optional keys None after validation; recommended.toml
+    wrote none of them (review of issue 24: `no TOML form for NoneType`, nothing written)."""
+    out = tmp_path / "o"
+    result = runner.invoke(app, ["tune", "paper", "--set", "master.model=omni", "--vary",
+                                 "controller.force_scale=0.05:1:3", "--require",
+                                 "absolute-stability", "--objective", "z-width", "--verify", "0",
+                                 "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    text = (out / "recommended.toml").read_text()
+    assert "None" not in text and 'model = "omni"' in text
+    assert load_scenario(out / "recommended.toml").master.model == "omni"
+
+
+def test_per_axis_values_on_dof_3_are_refused_in_one_line(tmp_path):
+    result = runner.invoke(app, ["tune", "paper", "--set", "dof=3", "--set",
+                                 "controller.kp=[4000,3000,3000]", "--vary",
+                                 "controller.force_scale=0.05:1:3", "--require",
+                                 "absolute-stability", "--objective", "z-width", "--verify", "0",
+                                 "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2
+    line = result.output.strip()
+    assert "\n" not in line and "controller.kp: per-axis values" in line
+    assert not (tmp_path / "o").exists()
