@@ -29,7 +29,6 @@ from telepass.tuning.pareto import front, ranked
 from telepass.tuning.records import CRITERIA, OBJECTIVES, TuneResult
 from telepass.tuning.refine import BISECTIONS, REFINED_POINTS
 
-
 # the keys that may be per-axis lists or matrices when dof > 1 (`telepass.controllers.gains_nd`,
 # `telepass.config.devices`); the search's stacked criteria take numbers
 PER_AXIS_KEYS = ("controller.kp", "controller.kv", "controller.position_scale",
