@@ -161,6 +161,6 @@ def test_vector_values_are_checked_against_dof_and_the_time_domain():
     grid = {"environment.wall_normal": [[1.0, 0.0, 0.0], [0.6, 0.8, 0.0]],
             "controller.kp": [4000.0, [4000.0, 3000.0, 3000.0]]}
     check_axes(three, grid, ["none"], time_domain=False)  # valid scenarios each
-    with pytest.raises(telepass.ScenarioError, match=r"^--grid: dof: 3 axes: the time-domain "
-                       r"kernel is 1-DOF"):  # until the batch path runs n-DOF
+    with pytest.raises(telepass.ScenarioError, match=r"^--grid: dof: 3 axes: this command "
+                       r"runs 1-DOF scenarios"):  # until the batch path runs n-DOF
         check_axes(three, grid, ["none"])

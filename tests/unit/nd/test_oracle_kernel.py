@@ -37,8 +37,8 @@ def test_the_kernel_agrees_with_the_nd_oracle(case, preset, energy):
     assert_agrees_nd(_press(CASES[case], **{"tdpc.energy": energy}), preset)
 
 
-# Per-axis and coupled devices: the loop's rows (`kernel_rows`), as `telepass.simulate`'s
-# metrics refuse a per-axis mass (FINDINGS.md 4, `test_simulate_takes_per_axis_masses`).
+# Per-axis and coupled devices: the loop's rows (`kernel_rows`), the kernel alone
+# (`test_simulate_takes_per_axis_masses`: the whole `telepass.simulate`).
 @pytest.mark.parametrize("energy", ["total", "per-axis"])
 @pytest.mark.parametrize("preset", PRESET_NAMES)
 def test_anisotropic_devices_agree(preset, energy):
@@ -54,10 +54,13 @@ def test_a_coupled_inertia_agrees_under_total_energy(preset):
     assert_agrees_nd(sc, preset, kernel_rows(sc, preset))
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError, reason="FINDINGS.md 4: the run metrics "
-                   "take math.sqrt of a per-axis slave.mass")
 def test_simulate_takes_per_axis_masses():
-    assert telepass.simulate(_press({**_diagonal(3), **ANISOTROPIC}), "extended").dof == 3
+    """FINDINGS.md 4 (fixed: the press gap takes the slowest slave loop): a per-axis mass
+    runs through `telepass.simulate`, metrics included, and its rows are the oracle's."""
+    sc = _press({**_diagonal(3), **ANISOTROPIC})
+    result = telepass.simulate(sc, "extended")
+    assert result.dof == 3 and result.metrics["norm"]["slave_path_length"] > 0.0
+    assert_agrees_nd(sc, "extended")
 
 
 @pytest.mark.xfail(strict=True, reason="FINDINGS.md 1: under per-axis energy with a norm "

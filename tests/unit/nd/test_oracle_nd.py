@@ -160,8 +160,10 @@ def test_a_dof2_run_is_the_dof3_run_with_z_at_rest(preset):
         assert max(np.abs(two["q_s_y"])) > 1e-3  # the plane's second axis moves
         for name, values in two.items():
             if energy == "per-axis" and name in ("tank_m", "tank_s"):
-                H_d = _press().tdpc.tank_levels[0] if preset == "two-layer" else 0.0
-                np.testing.assert_array_equal(np.array(values) + H_d, three[name])
+                # the dof = 3 sum also counts z's tank (at rest at its H_d); x's and y's
+                # rows are compared bit for bit with the others
+                np.testing.assert_allclose(np.array(values) + np.array(three[name + "_z"]),
+                                           three[name], rtol=1e-12, atol=0.0)
                 continue
             np.testing.assert_array_equal(values, three[name], err_msg=f"{energy} {name}")
         for s in VECTOR:
