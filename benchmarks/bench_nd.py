@@ -10,10 +10,9 @@ end (inputs, loop, metrics).
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
 import numpy as np
+from bench_simulate import median_seconds  # the same warm-up and median (run from benchmarks/)
 
 import telepass
 from telepass.config.presets import resolve
@@ -23,16 +22,6 @@ from telepass.sim.nd.loop import run_sites_nd
 from telepass.sim.signals import SIGNALS
 from telepass.sim.signals_nd import signal_names
 from telepass.sim.simulate import site_inputs
-
-
-def median_seconds(fn, repeat: int) -> float:
-    fn()  # warm-up: loads or compiles the kernel
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def main() -> None:
